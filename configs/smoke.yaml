@@ -1,0 +1,10 @@
+# CI-sized: a few frames end to end, minutes in all. Numbers from it are not results.
+name: smoke
+traffic:
+  arm_length_m: 120
+dataset:
+  num_scenarios: 3
+  val_scenarios: 1
+  test_scenarios: 1
+  warmup_s: 40
+  record_every_steps: 10

@@ -1,0 +1,34 @@
+"""Run the numbered notebooks headlessly with papermill, in order, under one profile."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from roadside.paths import NOTEBOOKS_DIR
+
+
+def numbered_notebooks(folder: Path = NOTEBOOKS_DIR) -> list[Path]:
+    """``notebooks/NN_*.ipynb`` sorted by number."""
+    return sorted(p for p in folder.glob("[0-9][0-9]_*.ipynb"))
+
+
+def run_notebooks(profile: str, out_dir: str | Path, only: list[str] | None = None) -> list[Path]:
+    """Execute every numbered notebook (or those whose name starts with one of ``only``) with papermill.
+
+    Each notebook gets the parameter ``profile``; the executed copy goes to ``out_dir``.
+    Returns the executed notebooks' paths. A failing cell raises papermill's error, naming the notebook.
+    """
+    import papermill
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    done = []
+    for nb in numbered_notebooks():
+        if only and not any(nb.name.startswith(prefix) for prefix in only):
+            continue
+        target = out_dir / nb.name
+        print(f"papermill {nb.name} (profile={profile}) -> {target}", flush=True)
+        papermill.execute_notebook(str(nb), str(target), parameters={"profile": profile}, cwd=str(nb.parent),
+                                   kernel_name="python3", progress_bar=False)
+        done.append(target)
+    return done

@@ -1,0 +1,60 @@
+import numpy as np
+import pytest
+
+from roadside.config import RigConfig
+from roadside.kitti.calib import calib_from_rig
+from roadside.kitti.errors import KittiFormatError
+from roadside.kitti.labels import KittiLabels, format_labels, parse_labels, read_labels, write_labels
+
+TR = calib_from_rig(RigConfig()).Tr_velo_to_cam
+KITTI_LINE = "Car 0.00 0 -1.58 587.01 173.33 614.12 200.12 1.65 1.67 3.64 -0.65 1.71 46.70 -1.59"
+
+
+def test_reads_a_stock_kitti_line():
+    labels = parse_labels(KITTI_LINE + "\n" + "DontCare -1 -1 -10 503.89 169.71 590.61 190.13 -1 -1 -1 -1000 -1000 -1000 -10\n")
+    assert len(labels) == 2 and labels.score is None
+    assert labels.type.tolist() == ["Car", "DontCare"]
+    np.testing.assert_allclose(labels.dimensions[0], [1.65, 1.67, 3.64])
+    np.testing.assert_allclose(labels.location[0], [-0.65, 1.71, 46.70])
+
+
+def test_roundtrip_through_file(tmp_path):
+    boxes = np.array([[10.0, 5.0, -2.4, 4.5, 1.9, 1.5, 0.3], [-20.0, 3.0, -2.0, 12.0, 2.5, 3.2, -2.0]])
+    labels = KittiLabels.from_lidar_boxes(boxes, TR, ["Car", "Bus"], score=[0.9, 0.25])
+    path = tmp_path / "000001.txt"
+    write_labels(path, labels)
+    back = read_labels(path, with_score=True)
+    np.testing.assert_allclose(back.score, [0.9, 0.25])
+    np.testing.assert_allclose(back.lidar_boxes(TR)[:, :6], boxes[:, :6], atol=0.006)
+    assert back.type.tolist() == ["Car", "Bus"]
+    assert len(back.select(back.score > 0.5)) == 1
+
+
+def test_empty_file(tmp_path):
+    path = tmp_path / "e.txt"
+    path.write_text("")
+    assert len(read_labels(path)) == 0
+    assert format_labels(KittiLabels.empty()) == ""
+
+
+@pytest.mark.parametrize(
+    "line, match",
+    [
+        ("Car 0 0 0 0 0 10 10 1 1", r"f\.txt:1: expected 15 or 16 columns, got 10"),
+        ("Car 0 0 0 0 0 10 10 1 1 x 0 0 0 0", r"f\.txt:1 \(field l\): not a number: 'x'"),
+        ("Car 1.5 0 0 0 0 10 10 1 1 1 0 0 0 0", r"field truncated"),
+        ("Car 0 7 0 0 0 10 10 1 1 1 0 0 0 0", r"field occluded"),
+        ("Car 0 0 0 0 0 10 10 1 -1 1 0 0 0 0", r"field w\): dimension must be > 0"),
+        ("Car 0 0 0 0 0 10 10 1 1 1 0 0 nan 0", r"field z\): non-finite"),
+    ],
+)
+def test_malformed_lines_name_file_line_field(line, match):
+    with pytest.raises(KittiFormatError, match=match):
+        parse_labels(line, "f.txt")
+
+
+def test_prediction_requires_score_column():
+    with pytest.raises(KittiFormatError, match="expected 16 columns, got 15"):
+        parse_labels(KITTI_LINE, "p.txt", with_score=True)
+    with pytest.raises(KittiFormatError, match=":2: mixed column counts"):
+        parse_labels(KITTI_LINE + "\n" + KITTI_LINE + " 0.5\n", "p.txt")
