@@ -8,3 +8,9 @@ dataset:
   test_scenarios: 1
   warmup_s: 40
   record_every_steps: 10
+# PointPillars: a couple of steps on a few frames, to exercise the path end to end (not a result).
+pillars:
+  train:
+    epochs: 2
+    batch_size: 2
+    max_train_frames: 8

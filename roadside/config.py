@@ -255,6 +255,8 @@ class DatasetConfig:
 
 # --------------------------------------------------------------------------- profile
 
+from roadside.pillars.config import PillarsConfig  # noqa: E402  (its checks raise the ConfigError above)
+
 
 @dataclass(frozen=True)
 class Profile:
@@ -264,6 +266,7 @@ class Profile:
     rig: RigConfig = field(default_factory=RigConfig)
     traffic: TrafficConfig = field(default_factory=TrafficConfig)
     dataset: DatasetConfig = field(default_factory=DatasetConfig)
+    pillars: PillarsConfig = field(default_factory=PillarsConfig)
 
 
 # --------------------------------------------------------------------------- loading
