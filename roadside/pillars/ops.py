@@ -1,0 +1,334 @@
+"""Pillar building, the 9-feature point encoding, the scatter to a pseudo-image, rotated BEV NMS.
+
+Pure numpy / torch, no compiled extension: :func:`build_pillars` runs in the data loader (numpy),
+:func:`pillar_features` and :func:`scatter_to_bev` inside the network (torch, any device), and
+:func:`nms_bev` after it (numpy, CPU).
+
+A pillar is a ``voxel_size[0] x voxel_size[1]`` column of the grid spanning the whole z range of
+``point_cloud_range``; pillar ``(iy, ix)`` covers ``x in [x_min + ix dx, x_min + (ix + 1) dx)`` and
+likewise in y. Coordinates are lidar frame, metres.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+#: Names of the 9 per-point features of :func:`pillar_features` (Lang et al. 2019, Sec. 2.1).
+FEATURE_NAMES = ("x", "y", "z", "r", "x_c", "y_c", "z_c", "x_p", "y_p")
+
+
+@dataclass(frozen=True)
+class Pillars:
+    """The non-empty pillars of one sweep.
+
+    Attributes:
+        points: ``(P, N, 4)`` float32 ``x y z intensity`` of the points kept in each pillar
+            (metres, lidar frame), zero padded after ``num_points[p]`` rows.
+        num_points: ``(P,)`` int32 in ``[1, N]``, real points in each pillar.
+        coords: ``(P, 2)`` int32 ``(iy, ix)`` grid cell of each pillar.
+        num_points_in_range: points of the sweep inside the range (before the per-pillar cap).
+    """
+
+    points: np.ndarray
+    num_points: np.ndarray
+    coords: np.ndarray
+    num_points_in_range: int
+
+    def __len__(self) -> int:
+        return int(self.points.shape[0])
+
+
+def grid_size(point_cloud_range, voxel_size) -> tuple[int, int]:
+    """``(nx, ny)`` pillars of a range ``(x_min, y_min, z_min, x_max, y_max, z_max)`` and ``(dx, dy, dz)``.
+
+    >>> grid_size((0, -39.68, -3, 69.12, 39.68, 1), (0.16, 0.16, 4))
+    (432, 496)
+    """
+    r, v = point_cloud_range, voxel_size
+    return int(round((r[3] - r[0]) / v[0])), int(round((r[4] - r[1]) / v[1]))
+
+
+def in_range(points: np.ndarray, point_cloud_range) -> np.ndarray:
+    """``(N,)`` bool: ``(N, >=3)`` points inside ``[min, max)`` of the range on x, y and z."""
+    r = np.asarray(point_cloud_range, dtype=np.float64)
+    p = np.asarray(points)
+    return np.all((p[:, :3] >= r[:3]) & (p[:, :3] < r[3:]), axis=1)
+
+
+def build_pillars(
+    points: np.ndarray,
+    point_cloud_range,
+    voxel_size,
+    max_points: int,
+    max_pillars: int,
+    rng: np.random.Generator | None = None,
+) -> Pillars:
+    """Group a sweep's points into pillars: at most ``max_points`` per pillar, at most ``max_pillars`` pillars.
+
+    Args:
+        points: ``(M, 4)`` ``x y z intensity`` (metres, lidar frame); extra columns are ignored.
+        point_cloud_range: ``(x_min, y_min, z_min, x_max, y_max, z_max)`` metres; points outside are dropped.
+        voxel_size: ``(dx, dy, dz)`` metres.
+        max_points: N, points kept per pillar; the rest are dropped.
+        max_pillars: P, pillars kept.
+        rng: with a generator, the points kept in a crowded pillar and the pillars kept in a crowded
+            sweep are drawn at random from it (training). Without, the choice is deterministic: the first
+            ``max_points`` points of a pillar in input order, and the ``max_pillars`` pillars with the most points.
+
+    Returns:
+        :class:`Pillars`, ordered by grid cell (row-major ``iy * nx + ix``).
+
+    >>> pts = np.array([[0.05, 0.05, 0.0, 1.0], [0.1, 0.1, 0.5, 0.5], [0.3, 0.05, 0.0, 0.2]], np.float32)
+    >>> p = build_pillars(pts, (0, 0, -1, 0.4, 0.4, 1), (0.2, 0.2, 2), max_points=4, max_pillars=10)
+    >>> p.points.shape, p.num_points.tolist(), p.coords.tolist()
+    ((2, 4, 4), [2, 1], [[0, 0], [0, 1]])
+    """
+    pts = np.ascontiguousarray(np.asarray(points, dtype=np.float32)[:, :4])
+    if pts.ndim != 2 or pts.shape[1] != 4:
+        raise ValueError(f"points must be (M, 4), got {np.shape(points)}")
+    pts = pts[in_range(pts, point_cloud_range)]
+    nx, ny = grid_size(point_cloud_range, voxel_size)
+    r = point_cloud_range
+    ix = np.clip(np.floor((pts[:, 0] - r[0]) / voxel_size[0]).astype(np.int64), 0, nx - 1)
+    iy = np.clip(np.floor((pts[:, 1] - r[1]) / voxel_size[1]).astype(np.int64), 0, ny - 1)
+    cell = iy * nx + ix
+    if rng is not None:
+        perm = rng.permutation(pts.shape[0])
+        pts, cell = pts[perm], cell[perm]
+    order = np.argsort(cell, kind="stable")
+    pts, cell = pts[order], cell[order]
+    cells, start, counts = np.unique(cell, return_index=True, return_counts=True)
+    num_pillars = cells.shape[0]
+    if num_pillars > max_pillars:
+        if rng is not None:
+            chosen = np.sort(rng.choice(num_pillars, size=max_pillars, replace=False))
+        else:
+            chosen = np.sort(np.argsort(-counts, kind="stable")[:max_pillars])
+    else:
+        chosen = np.arange(num_pillars)
+    new_id = np.full(num_pillars, -1, dtype=np.int64)
+    new_id[chosen] = np.arange(chosen.shape[0])
+    pillar = new_id[np.repeat(np.arange(num_pillars), counts)]
+    rank = np.arange(pts.shape[0]) - np.repeat(start, counts)
+    keep = (rank < max_points) & (pillar >= 0)
+    out = np.zeros((chosen.shape[0], max_points, 4), dtype=np.float32)
+    out[pillar[keep], rank[keep]] = pts[keep]
+    kept_cells = cells[chosen]
+    coords = np.stack([kept_cells // nx, kept_cells % nx], axis=1).astype(np.int32)
+    num = np.minimum(counts[chosen], max_points).astype(np.int32)
+    return Pillars(points=out, num_points=num, coords=coords, num_points_in_range=int(pts.shape[0]))
+
+
+def pillar_features(
+    points: torch.Tensor, num_points: torch.Tensor, coords: torch.Tensor, point_cloud_range, voxel_size
+) -> torch.Tensor:
+    """The 9-feature encoding of every point of every pillar (:data:`FEATURE_NAMES`), zero for padding.
+
+    ``x, y, z, r`` as measured, ``x_c, y_c, z_c`` minus the mean of the pillar's real points,
+    ``x_p, y_p`` minus the pillar's centre in x and y.
+
+    Args:
+        points: ``(P, N, 4)`` metres (lidar frame) and intensity, zero padded.
+        num_points: ``(P,)`` real points per pillar, ``>= 1``.
+        coords: ``(P, 2)`` ``(iy, ix)`` or ``(P, 3)`` ``(batch, iy, ix)``.
+        point_cloud_range, voxel_size: the grid (see :func:`build_pillars`).
+
+    Returns:
+        ``(P, N, 9)`` float, same dtype and device as ``points``.
+
+    >>> pts = torch.tensor([[[0.1, 0.1, 0.0, 1.0], [0.3, 0.3, 1.0, 0.0]]])
+    >>> f = pillar_features(pts, torch.tensor([2]), torch.tensor([[0, 0]]), (0, 0, -1, 1, 1, 1), (0.4, 0.4, 2))
+    >>> f[0, 0].tolist()  # x y z r, minus the mean (0.2, 0.2, 0.5), minus the centre (0.2, 0.2)
+    [0.10000000149011612, 0.10000000149011612, 0.0, 1.0, -0.10000000149011612, -0.10000000149011612, -0.5, -0.10000000149011612, -0.10000000149011612]
+    """
+    n = points.shape[1]
+    mask = (torch.arange(n, device=points.device)[None, :] < num_points[:, None]).to(points.dtype)  # (P, N)
+    xyz = points[..., :3]
+    mean = xyz.sum(dim=1, keepdim=True) / num_points.clamp(min=1).to(points.dtype)[:, None, None]
+    cx = (coords[:, -1].to(points.dtype) + 0.5) * voxel_size[0] + point_cloud_range[0]
+    cy = (coords[:, -2].to(points.dtype) + 0.5) * voxel_size[1] + point_cloud_range[1]
+    centre = torch.stack([cx, cy], dim=-1)[:, None, :]
+    feats = torch.cat([points, xyz - mean, points[..., :2] - centre], dim=-1)
+    return feats * mask[..., None]
+
+
+def scatter_to_bev(features: torch.Tensor, coords: torch.Tensor, batch_size: int, nx: int, ny: int) -> torch.Tensor:
+    """Scatter pillar features to the pseudo-image.
+
+    Args:
+        features: ``(P, C)`` one feature vector per pillar.
+        coords: ``(P, 3)`` int ``(batch, iy, ix)``.
+        batch_size: B.
+        nx, ny: grid size.
+
+    Returns:
+        ``(B, C, ny, nx)`` pseudo-image, zeros where no pillar is; stored channels-last (a free
+        permute of a ``(B, ny, nx, C)`` buffer), which is the layout the CPU convolutions want.
+
+    >>> img = scatter_to_bev(torch.ones(2, 3), torch.tensor([[0, 0, 1], [1, 2, 0]]), 2, nx=4, ny=3)
+    >>> img.shape, img[0, :, 0, 1].tolist(), img[1, :, 2, 0].tolist(), float(img.sum())
+    (torch.Size([2, 3, 3, 4]), [1.0, 1.0, 1.0], [1.0, 1.0, 1.0], 6.0)
+    """
+    c = features.shape[1]
+    coords = coords.long()
+    index = (coords[:, 0] * ny + coords[:, 1]) * nx + coords[:, 2]
+    canvas = features.new_zeros(batch_size * ny * nx, c)
+    canvas = canvas.index_put((index,), features)
+    return canvas.view(batch_size, ny, nx, c).permute(0, 3, 1, 2)
+
+
+# --------------------------------------------------------------------------- rotated NMS in BEV
+
+
+def bev_corners(boxes: np.ndarray) -> np.ndarray:
+    """``(M, 4, 2)`` BEV corners (counter-clockwise) of ``(M, 7)`` boxes ``(x, y, z, l, w, h, yaw)``, metres."""
+    b = np.asarray(boxes, dtype=np.float64).reshape(-1, 7)
+    signs = np.array([[0.5, 0.5], [-0.5, 0.5], [-0.5, -0.5], [0.5, -0.5]])
+    local = signs[None] * b[:, None, 3:5]
+    c, s = np.cos(b[:, 6])[:, None], np.sin(b[:, 6])[:, None]
+    x = local[..., 0] * c - local[..., 1] * s + b[:, None, 0]
+    y = local[..., 0] * s + local[..., 1] * c + b[:, None, 1]
+    return np.stack([x, y], axis=-1)
+
+
+def _inside(points: np.ndarray, boxes: np.ndarray, eps: float = 1e-9) -> np.ndarray:
+    """``(K, Q)`` bool: points ``(K, Q, 2)`` inside the BEV rectangles of boxes ``(K, 7)``."""
+    d = points - boxes[:, None, 0:2]
+    c, s = np.cos(boxes[:, 6])[:, None], np.sin(boxes[:, 6])[:, None]
+    u = d[..., 0] * c + d[..., 1] * s
+    v = -d[..., 0] * s + d[..., 1] * c
+    return (np.abs(u) <= boxes[:, None, 3] / 2 + eps) & (np.abs(v) <= boxes[:, None, 4] / 2 + eps)
+
+
+def _intersection_area_pairs(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``(K,)`` BEV intersection areas (m^2) of box pairs ``a[k]``, ``b[k]``, both ``(K, 7)``.
+
+    The intersection of two convex quads is the convex hull of the corners of each inside the other
+    and the crossings of their edges; its vertices, sorted by angle about their mean, give the area
+    by the shoelace formula. NMS only needs pairs whose circumscribed circles meet.
+    """
+    k = a.shape[0]
+    if k == 0:
+        return np.zeros(0)
+    ca, cb = bev_corners(a), bev_corners(b)  # (K, 4, 2)
+    in_a = _inside(cb, a)  # corners of b inside a
+    in_b = _inside(ca, b)
+    p1, p2 = ca[:, :, None, :], np.roll(ca, -1, axis=1)[:, :, None, :]  # edges of a (K, 4, 1, 2)
+    q1, q2 = cb[:, None, :, :], np.roll(cb, -1, axis=1)[:, None, :, :]  # edges of b (K, 1, 4, 2)
+    r, s = p2 - p1, q2 - q1
+    denom = r[..., 0] * s[..., 1] - r[..., 1] * s[..., 0]  # (K, 4, 4)
+    qp = q1 - p1
+    safe = np.where(np.abs(denom) < 1e-12, 1.0, denom)
+    t = (qp[..., 0] * s[..., 1] - qp[..., 1] * s[..., 0]) / safe
+    u = (qp[..., 0] * r[..., 1] - qp[..., 1] * r[..., 0]) / safe
+    hit = (np.abs(denom) >= 1e-12) & (t >= 0) & (t <= 1) & (u >= 0) & (u <= 1)
+    cross = (p1 + t[..., None] * r).reshape(k, 16, 2)
+    pts = np.concatenate([ca, cb, cross], axis=1)  # (K, 24, 2)
+    valid = np.concatenate([in_b, in_a, hit.reshape(k, 16)], axis=1)
+    count = valid.sum(1)
+    centre = (pts * valid[..., None]).sum(1) / np.maximum(count, 1)[:, None]
+    ang = np.arctan2(pts[..., 1] - centre[:, None, 1], pts[..., 0] - centre[:, None, 0])
+    ang = np.where(valid, ang, np.inf)
+    order = np.argsort(ang, axis=1)
+    pts = np.take_along_axis(pts, order[..., None], axis=1)
+    valid = np.take_along_axis(valid, order, axis=1)
+    pts = np.where(valid[..., None], pts, pts[:, :1])  # pad with the first vertex: zero-area edges
+    nxt = np.roll(pts, -1, axis=1)
+    area = 0.5 * np.abs((pts[..., 0] * nxt[..., 1] - pts[..., 1] * nxt[..., 0]).sum(1))
+    return np.where(count >= 3, area, 0.0)
+
+
+def nms_bev(boxes: np.ndarray, scores: np.ndarray, iou_threshold: float, max_keep: int | None = None) -> np.ndarray:
+    """Greedy non-maximum suppression by exact rotated BEV IoU, on the CPU.
+
+    Boxes are taken best score first; a box is dropped when its BEV IoU with a kept box exceeds
+    ``iou_threshold``. Exact intersection areas are computed only for pairs whose circumscribed
+    circles overlap (all others have IoU 0).
+
+    Args:
+        boxes: ``(M, 7)`` ``(x, y, z, l, w, h, yaw)``, metres and radians, lidar frame.
+        scores: ``(M,)``.
+        iou_threshold: suppress above this IoU.
+        max_keep: keep at most this many.
+
+    Returns:
+        ``(K,)`` int64 indices into ``boxes`` of the kept boxes, best score first.
+
+    >>> b = np.array([[0, 0, 0, 4, 2, 1.5, 0], [0.2, 0, 0, 4, 2, 1.5, 0.1], [10, 0, 0, 4, 2, 1.5, 0]])
+    >>> nms_bev(b, np.array([0.9, 0.8, 0.7]), 0.5).tolist()
+    [0, 2]
+    """
+    boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 7)
+    scores = np.asarray(scores, dtype=np.float64).reshape(-1)
+    m = boxes.shape[0]
+    if m == 0:
+        return np.zeros(0, dtype=np.int64)
+    order = np.argsort(-scores, kind="stable")
+    b = boxes[order]
+    radius = 0.5 * np.hypot(b[:, 3], b[:, 4])
+    d = np.hypot(b[:, None, 0] - b[None, :, 0], b[:, None, 1] - b[None, :, 1])
+    i, j = np.nonzero(np.triu(d < radius[:, None] + radius[None, :], k=1))
+    inter = _intersection_area_pairs(b[i], b[j])
+    area = b[:, 3] * b[:, 4]
+    iou = inter / np.maximum(area[i] + area[j] - inter, 1e-12)
+    over = iou > iou_threshold
+    i, j = i[over], j[over]
+    # adjacency: for each box, the lower-ranked boxes it suppresses
+    starts = np.searchsorted(i, np.arange(m + 1))
+    suppressed = np.zeros(m, dtype=bool)
+    keep = []
+    limit = m if max_keep is None else max_keep
+    for k in range(m):
+        if suppressed[k]:
+            continue
+        keep.append(k)
+        if len(keep) >= limit:
+            break
+        suppressed[j[starts[k]:starts[k + 1]]] = True
+    return order[np.asarray(keep, dtype=np.int64)]
+
+
+# --------------------------------------------------------------------------- statistics
+
+
+def pillar_statistics(points: np.ndarray, point_cloud_range, voxel_size, max_points: int) -> dict[str, float]:
+    """What a range and pillar size keep of one sweep (for the notebook and the z-range discussion).
+
+    Args:
+        points: ``(M, 4)`` lidar frame.
+        point_cloud_range, voxel_size, max_points: as :func:`build_pillars`.
+
+    Returns:
+        ``points``: M; ``frac_in_xy``: share inside the x-y range; ``frac_below_z`` / ``frac_above_z``:
+        share of those below the range's z floor / above its ceiling; ``frac_kept``: share of all points
+        that land in a pillar; ``pillars``: non-empty pillars; ``frac_grid_occupied``: their share of the
+        grid; ``mean_points_per_pillar``; ``frac_pillars_full``: share of pillars holding more than
+        ``max_points`` points; ``frac_points_capped``: share of in-range points the cap drops.
+    """
+    p = np.asarray(points, dtype=np.float64)
+    r = np.asarray(point_cloud_range, dtype=np.float64)
+    m = p.shape[0]
+    in_xy = np.all((p[:, :2] >= r[:2]) & (p[:, :2] < r[3:5]), axis=1)
+    below = in_xy & (p[:, 2] < r[2])
+    above = in_xy & (p[:, 2] >= r[5])
+    kept = in_xy & ~below & ~above
+    nx, ny = grid_size(point_cloud_range, voxel_size)
+    ix = np.clip(np.floor((p[kept, 0] - r[0]) / voxel_size[0]).astype(np.int64), 0, nx - 1)
+    iy = np.clip(np.floor((p[kept, 1] - r[1]) / voxel_size[1]).astype(np.int64), 0, ny - 1)
+    _, counts = np.unique(iy * nx + ix, return_counts=True)
+    n_in_xy, n_kept = int(in_xy.sum()), int(kept.sum())
+    return {
+        "points": float(m),
+        "frac_in_xy": n_in_xy / max(m, 1),
+        "frac_below_z": int(below.sum()) / max(n_in_xy, 1),
+        "frac_above_z": int(above.sum()) / max(n_in_xy, 1),
+        "frac_kept": n_kept / max(m, 1),
+        "pillars": float(counts.shape[0]),
+        "frac_grid_occupied": counts.shape[0] / (nx * ny),
+        "mean_points_per_pillar": float(counts.mean()) if counts.size else 0.0,
+        "frac_pillars_full": float((counts > max_points).mean()) if counts.size else 0.0,
+        "frac_points_capped": float(np.clip(counts - max_points, 0, None).sum()) / max(n_kept, 1),
+    }
