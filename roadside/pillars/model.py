@@ -21,7 +21,9 @@ from torch.nn.utils.fusion import fuse_conv_bn_eval, fuse_linear_bn_eval
 from roadside.pillars.config import PillarsVariant
 from roadside.pillars.ops import pillar_features, scatter_to_bev
 
-_BN = {"eps": 1e-3, "momentum": 0.01}
+# BatchNorm as OpenPCDet (eps 1e-3) but with PyTorch's momentum 0.1: short CPU budgets (a few thousand
+# steps) need running statistics that settle in tens of steps, or eval mode diverges from training.
+_BN = {"eps": 1e-3, "momentum": 0.1}
 
 
 class PillarFeatureNet(nn.Module):
