@@ -1,0 +1,109 @@
+import csv
+
+import numpy as np
+import pytest
+import torch
+
+from roadside.kitti.dataset import KittiDataset
+from roadside.kitti.labels import read_labels
+from roadside.pillars.data import frame_boxes
+from roadside.pillars.ops import _intersection_area_pairs
+from roadside.pillars.predict import EQ10_COLUMNS, Detections, PillarsDetector, predict_split, write_predictions
+from roadside.pillars.train import LOSS_COLUMNS, load_torch, train
+
+from .conftest import small_profile, write_synthetic_kitti
+
+
+def _states_equal(a: dict, b: dict) -> bool:
+    return a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_resume_gives_the_same_state_as_an_uninterrupted_run(synthetic_kitti, tmp_path):
+    profile = small_profile(epochs=2, batch_size=2)
+    whole = train(profile, "roadside360", synthetic_kitti, tmp_path / "whole", progress=False)
+    first = train(profile, "roadside360", synthetic_kitti, tmp_path / "split", progress=False, stop_after_epochs=1)
+    assert first.epochs_done == 1
+    second = train(profile, "roadside360", synthetic_kitti, tmp_path / "split", progress=False)
+    assert second.epochs_done == whole.epochs_done == 2
+    a, b = load_torch(tmp_path / "whole/checkpoint.pt"), load_torch(tmp_path / "split/checkpoint.pt")
+    assert _states_equal(a["model"], b["model"])
+    assert a["optimizer"]["state"].keys() == b["optimizer"]["state"].keys()
+    assert all(torch.equal(a["optimizer"]["state"][k]["exp_avg"], b["optimizer"]["state"][k]["exp_avg"])
+               for k in a["optimizer"]["state"])
+    assert a["scheduler"]["last_epoch"] == b["scheduler"]["last_epoch"]
+    for h1, h2 in zip(whole.history, second.history):
+        assert {k: v for k, v in h1.items() if k != "seconds"} == {k: v for k, v in h2.items() if k != "seconds"}
+    rows = list(csv.DictReader((tmp_path / "split/loss.csv").open()))
+    assert [int(r["epoch"]) for r in rows] == [1, 2] and tuple(rows[0]) == LOSS_COLUMNS
+    assert not list(tmp_path.glob("*/.*.tmp*"))  # atomic writes leave no temporary files
+
+
+def test_a_different_run_in_the_same_folder_is_refused(synthetic_kitti, tmp_path):
+    train(small_profile(epochs=1), "roadside360", synthetic_kitti, tmp_path / "run", progress=False)
+    with pytest.raises(ValueError, match="different run"):
+        train(small_profile(epochs=1, lr=0.001), "roadside360", synthetic_kitti, tmp_path / "run", progress=False)
+
+
+def test_checkpoints_load_with_weights_only(synthetic_kitti, tmp_path, monkeypatch):
+    res = train(small_profile(epochs=1), "roadside360", synthetic_kitti, tmp_path / "run", progress=False)
+    calls = []
+    real = torch.load
+    monkeypatch.setattr(torch, "load", lambda *a, **k: calls.append(k.get("weights_only")) or real(*a, **k))
+    det = PillarsDetector.from_checkpoint(res.model_path)
+    assert calls == [True]
+    pts = KittiDataset(synthetic_kitti).points("000000")
+    d = det(pts)
+    assert set(det.last_stage_ms) == {"pillars", "network", "postprocess"}
+    assert d.eq10().shape == (len(d), 9) and len(EQ10_COLUMNS) == 9
+    (tmp_path / "bad.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(ValueError, match=r"bad\.pt: not a readable checkpoint"):
+        load_torch(tmp_path / "bad.pt")
+    torch.save({"format": "something else"}, tmp_path / "other.pt")
+    with pytest.raises(ValueError, match=r"other\.pt: not a roadside\.pillars/1 checkpoint"):
+        load_torch(tmp_path / "other.pt")
+
+
+def test_prediction_files_round_trip_through_read_labels(synthetic_kitti, tmp_path):
+    calib = KittiDataset(synthetic_kitti).calib("000000")
+    boxes = np.array([[12.3, -4.56, -2.42, 4.5, 1.8, 1.5, 0.3], [-30.1, 20.2, -1.57, 12.0, 2.5, 3.2, -2.8]])
+    det = Detections(boxes=boxes, scores=np.array([0.91234, 0.5]), types=np.array(["Car", "Bus"]))
+    write_predictions(tmp_path / "000000.txt", det, calib.Tr_velo_to_cam)
+    lines = (tmp_path / "000000.txt").read_text().splitlines()
+    assert len(lines) == 2 and all(len(line.split()) == 16 for line in lines)
+    back = read_labels(tmp_path / "000000.txt", with_score=True)
+    assert back.type.tolist() == ["Car", "Bus"] and np.all(back.bbox == 0)  # label_velo form
+    np.testing.assert_allclose(back.score, [0.9123, 0.5])
+    np.testing.assert_allclose(back.lidar_boxes(calib.Tr_velo_to_cam), boxes, atol=0.006)
+    rows = det.eq10()  # [x, y, z, w, l, h, theta, c, s]
+    np.testing.assert_allclose(rows[:, [3, 4]], boxes[:, [4, 3]])
+    assert rows[:, 7].tolist() == [0, 0] and rows[:, 8].tolist() == [0.91234, 0.5]
+
+
+def _best_iou(gt, boxes):
+    if len(boxes) == 0:
+        return np.zeros(len(gt))
+    out = []
+    for g in gt:
+        inter = _intersection_area_pairs(np.repeat(g[None], len(boxes), 0), boxes)
+        out.append((inter / (g[3] * g[4] + boxes[:, 3] * boxes[:, 4] - inter)).max())
+    return np.array(out)
+
+
+@pytest.mark.slow
+def test_tiny_overfit_detects_the_boxes(tmp_path):
+    root = write_synthetic_kitti(tmp_path / "one", {"train": 1, "test": 1}, seed=3, vehicles=5, max_distance_m=11.0)
+    res = train(small_profile(epochs=40, batch_size=1, augment=False, lr=0.005), "roadside360", root,
+                tmp_path / "run", progress=False)
+    assert res.history[-1]["loss"] < 0.2 * res.history[0]["loss"]
+    det = PillarsDetector.from_checkpoint(res.model_path)
+    ds = KittiDataset(root)
+    gt = frame_boxes(ds, "000000").boxes
+    found = det(ds.points("000000"))
+    assert len(gt) >= 4
+    iou = _best_iou(gt, found.boxes)
+    assert np.all(iou >= 0.6), iou  # every box found, in the right place, size and heading
+    assert found.scores[: len(gt)].min() > 0.3
+    files = predict_split(det, root, "train", tmp_path / "pred", progress=False)
+    back = read_labels(files[0], with_score=True)
+    assert len(back) == len(found)
+    np.testing.assert_allclose(back.lidar_boxes(ds.calib("000000").Tr_velo_to_cam)[:, :3], found.boxes[:, :3], atol=0.006)
