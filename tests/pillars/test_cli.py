@@ -1,0 +1,27 @@
+from roadside.cli import main
+from roadside.kitti.labels import read_labels
+
+
+def test_train3d_then_predict3d(synthetic_kitti, tmp_path, capsys):
+    profile = tmp_path / "tiny.yaml"
+    profile.write_text(
+        "name: tiny\n"
+        "pillars:\n"
+        "  roadside360:\n"
+        "    point_cloud_range: [-12.8, -12.8, -3.57, 12.8, 12.8, 1.03]\n"
+        "    pfn_channels: 16\n"
+        "    backbone: {layer_nums: [1, 1, 1], num_filters: [16, 16, 32], num_upsample_filters: [16, 16, 16]}\n"
+        "  train: {epochs: 1, batch_size: 2}\n"
+        "  infer: {score_threshold: 0.0}\n")
+    run = tmp_path / "run"
+    assert main(["train3d", "--profile", str(profile), "--variant", "roadside360", "--data", str(synthetic_kitti),
+                 "--run", str(run), "--no-progress"]) == 0
+    assert "1/1 epochs, 4 frames" in capsys.readouterr().out
+    assert (run / "loss.csv").is_file() and (run / "run.json").is_file()
+    out = tmp_path / "pred"
+    assert main(["predict3d", "--model", str(run / "model.pt"), "--data", str(synthetic_kitti), "--split", "test",
+                 "--out", str(out), "--profile", str(profile), "--no-progress"]) == 0
+    files = sorted(out.glob("*.txt"))
+    assert [f.stem for f in files] == ["000005"]
+    labels = read_labels(files[0], with_score=True)
+    assert len(labels) > 0  # score threshold 0: the untrained net still returns its top boxes
