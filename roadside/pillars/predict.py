@@ -1,74 +1,27 @@
-"""Inference: point cloud in, Eq. (10) rows out; KITTI prediction files in the ``label_velo`` form.
+"""PointPillars inference: point cloud in, :class:`~roadside.detections3d.Detections3D` out (Eq. (10) rows
+through ``.eq10()``), and KITTI prediction files in the ``label_velo`` form for a whole split.
 
-Boxes are ``(x, y, z, l, w, h, yaw)`` in the lidar frame (centre, metres, yaw counter-clockwise from
-+x) everywhere in the package. The paper's Eq. (10) orders a detection as
-``[x, y, z, w, l, h, theta, c, s]`` (width before length), with ``c`` the class (0: "vehicle", the
-paper's single class) and ``s`` the confidence; :meth:`Detections.eq10` swaps the two columns at
-that interface only.
+Boxes are ``(x, y, z, l, w, h, yaw)`` in the lidar frame; Eq. (10)'s ``[x, y, z, w, l, h, theta, c, s]``
+order is made only by ``Detections3D.eq10`` (see ``roadside.detections3d``).
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import torch
 from tqdm.auto import tqdm
 
-from roadside.geometry import lidar_boxes_to_kitti, observation_angle
+from roadside.detections3d import Detections3D, write_predictions
 from roadside.kitti.dataset import KittiDataset
-from roadside.kitti.labels import KittiLabels, write_labels
 from roadside.pillars.anchors import AnchorSet, anchor_grid
 from roadside.pillars.coder import apply_direction, decode_boxes
 from roadside.pillars.config import InferConfig, PillarsVariant, variant_from_dict
 from roadside.pillars.model import PointPillars, prepare_for_inference
 from roadside.pillars.ops import Pillars, build_pillars, nms_bev
 from roadside.pillars.train import load_torch
-
-#: Column names of :meth:`Detections.eq10` (the paper's Eq. (10)).
-EQ10_COLUMNS = ("x", "y", "z", "w", "l", "h", "theta", "c", "s")
-
-
-@dataclass(frozen=True)
-class Detections:
-    """The detections of one sweep, best score first.
-
-    Attributes:
-        boxes: ``(M, 7)`` ``(x, y, z, l, w, h, yaw)`` lidar frame, centre, metres, radians.
-        scores: ``(M,)`` confidence in [0, 1].
-        types: ``(M,)`` KITTI type of the anchor each box grew from (``Car``... a size cue; the class is "vehicle").
-    """
-
-    boxes: np.ndarray
-    scores: np.ndarray
-    types: np.ndarray
-
-    def __len__(self) -> int:
-        return int(self.boxes.shape[0])
-
-    def eq10(self) -> np.ndarray:
-        """``(M, 9)`` rows ``[x, y, z, w, l, h, theta, c, s]`` of Eq. (10); ``c = 0`` (vehicle).
-
-        >>> d = Detections(np.array([[1., 2, -2.4, 4.5, 1.8, 1.5, 0.3]]), np.array([0.9]), np.array(["Car"]))
-        >>> d.eq10().tolist()
-        [[1.0, 2.0, -2.4, 1.8, 4.5, 1.5, 0.3, 0.0, 0.9]]
-        """
-        b = self.boxes
-        return np.column_stack([b[:, 0:3], b[:, 4], b[:, 3], b[:, 5], b[:, 6], np.zeros(len(self)), self.scores])
-
-    def to_labels(self, tr_velo_to_cam: np.ndarray) -> KittiLabels:
-        """KITTI prediction labels (16 columns) in the ``label_velo`` form: 2D box zeros, score appended."""
-        location, _, rotation_y = lidar_boxes_to_kitti(self.boxes, tr_velo_to_cam)
-        alpha = observation_angle(rotation_y, location)
-        return KittiLabels.from_lidar_boxes(self.boxes, tr_velo_to_cam, self.types, score=self.scores, alpha=alpha)
-
-
-def write_predictions(path: str | Path, detections: Detections, tr_velo_to_cam: np.ndarray) -> None:
-    """Write one frame's detections as a KITTI prediction file (15 columns + score), atomically."""
-    write_labels(path, detections.to_labels(tr_velo_to_cam))
-
 
 class PillarsDetector:
     """A trained PointPillars ready for inference on one sweep at a time.
@@ -113,7 +66,7 @@ class PillarsDetector:
         return torch.sigmoid(cls[0]), box[0], direction[0]
 
     @torch.inference_mode()
-    def postprocess(self, scores: torch.Tensor, box: torch.Tensor, direction: torch.Tensor) -> Detections:
+    def postprocess(self, scores: torch.Tensor, box: torch.Tensor, direction: torch.Tensor) -> Detections3D:
         """Top-k anchors above the score threshold, decoded, direction applied, rotated BEV NMS."""
         cfg = self.infer
         top = torch.topk(scores, min(cfg.pre_nms_top_k, scores.numel()))
@@ -124,9 +77,9 @@ class PillarsDetector:
         boxes_np, s_np, idx_np = boxes.cpu().numpy(), s.double().cpu().numpy(), idx.cpu().numpy()
         keep = nms_bev(boxes_np, s_np, cfg.nms_iou, cfg.max_detections)
         types = self.anchor_types[idx_np[keep] % len(self.anchor_types)]
-        return Detections(boxes=boxes_np[keep], scores=s_np[keep], types=types)
+        return Detections3D(boxes=boxes_np[keep], scores=s_np[keep], types=types)
 
-    def __call__(self, points: np.ndarray) -> Detections:
+    def __call__(self, points: np.ndarray) -> Detections3D:
         """Detect vehicles in one ``(N, 4)`` sweep (lidar frame)."""
         t0 = time.perf_counter()
         pillars = self.pillars(points)

@@ -8,7 +8,8 @@ from roadside.kitti.dataset import KittiDataset
 from roadside.kitti.labels import read_labels
 from roadside.pillars.data import frame_boxes
 from roadside.pillars.ops import _intersection_area_pairs
-from roadside.pillars.predict import EQ10_COLUMNS, Detections, PillarsDetector, predict_split, write_predictions
+from roadside.detections3d import EQ10_COLUMNS
+from roadside.pillars.predict import PillarsDetector, predict_split
 from roadside.pillars.train import LOSS_COLUMNS, load_torch, train
 
 from .conftest import small_profile, write_synthetic_kitti
@@ -61,22 +62,6 @@ def test_checkpoints_load_with_weights_only(synthetic_kitti, tmp_path, monkeypat
     torch.save({"format": "something else"}, tmp_path / "other.pt")
     with pytest.raises(ValueError, match=r"other\.pt: not a roadside\.pillars/1 checkpoint"):
         load_torch(tmp_path / "other.pt")
-
-
-def test_prediction_files_round_trip_through_read_labels(synthetic_kitti, tmp_path):
-    calib = KittiDataset(synthetic_kitti).calib("000000")
-    boxes = np.array([[12.3, -4.56, -2.42, 4.5, 1.8, 1.5, 0.3], [-30.1, 20.2, -1.57, 12.0, 2.5, 3.2, -2.8]])
-    det = Detections(boxes=boxes, scores=np.array([0.91234, 0.5]), types=np.array(["Car", "Bus"]))
-    write_predictions(tmp_path / "000000.txt", det, calib.Tr_velo_to_cam)
-    lines = (tmp_path / "000000.txt").read_text().splitlines()
-    assert len(lines) == 2 and all(len(line.split()) == 16 for line in lines)
-    back = read_labels(tmp_path / "000000.txt", with_score=True)
-    assert back.type.tolist() == ["Car", "Bus"] and np.all(back.bbox == 0)  # label_velo form
-    np.testing.assert_allclose(back.score, [0.9123, 0.5])
-    np.testing.assert_allclose(back.lidar_boxes(calib.Tr_velo_to_cam), boxes, atol=0.006)
-    rows = det.eq10()  # [x, y, z, w, l, h, theta, c, s]
-    np.testing.assert_allclose(rows[:, [3, 4]], boxes[:, [4, 3]])
-    assert rows[:, 7].tolist() == [0, 0] and rows[:, 8].tolist() == [0.91234, 0.5]
 
 
 def _best_iou(gt, boxes):
