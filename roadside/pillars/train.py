@@ -124,7 +124,9 @@ def train(
         raise ValueError(f"{data_root}: the train split is empty")
     boxes, types = training_boxes(dataset, frame_ids, budget.min_points_per_box)
     anchors = anchor_sizes_from_labels(boxes, types, variant.anchors)
-    signature = {"variant_name": variant_name, "variant": to_dict(variant), "train": to_dict(budget),
+    # what decides the weights (the worker count does not: samples are seeded by (seed, epoch, index))
+    budget_dict = {k: v for k, v in to_dict(budget).items() if k != "num_workers"}
+    signature = {"variant_name": variant_name, "variant": to_dict(variant), "train": budget_dict,
                  "anchors": anchors.to_dict(),
                  "frames_sha256": hashlib.sha256("\n".join(frame_ids).encode()).hexdigest()}
     dev = torch.device(device)

@@ -56,6 +56,7 @@ def test_checkpoints_load_with_weights_only(synthetic_kitti, tmp_path, monkeypat
     d = det(pts)
     assert set(det.last_stage_ms) == {"pillars", "network", "postprocess"}
     assert d.eq10().shape == (len(d), 9) and len(EQ10_COLUMNS) == 9
+    assert len(det(np.zeros((0, 4), np.float32))) == 0  # an empty sweep is no error
     (tmp_path / "bad.pt").write_bytes(b"not a checkpoint")
     with pytest.raises(ValueError, match=r"bad\.pt: not a readable checkpoint"):
         load_torch(tmp_path / "bad.pt")
