@@ -118,12 +118,14 @@ class SSDHead(nn.Module):
 class PointPillars(nn.Module):
     """PointPillars for one variant with ``num_anchors`` anchors per head cell.
 
-    >>> from roadside.pillars.config import PaperVariant
-    >>> net = PointPillars(PaperVariant(), num_anchors=2).eval()
+    >>> from roadside.pillars.config import BackboneConfig, Roadside360Variant
+    >>> v = Roadside360Variant(point_cloud_range=(-12.8, -12.8, -3.57, 12.8, 12.8, 1.03), pfn_channels=8,
+    ...                        backbone=BackboneConfig(num_filters=(8, 8, 8), num_upsample_filters=(8, 8, 8)))
+    >>> net = PointPillars(v, num_anchors=2).eval()
     >>> pts = torch.zeros(3, 32, 4); pts[:, 0] = torch.tensor([10.0, 0.0, -1.0, 0.5])
-    >>> cls, box, d = net(pts, torch.ones(3, dtype=torch.long), torch.tensor([[0, 248, 62], [0, 1, 1], [0, 5, 7]]), 1)
-    >>> cls.shape, box.shape, d.shape  # 248 x 216 cells x 2 anchors
-    (torch.Size([1, 107136]), torch.Size([1, 107136, 7]), torch.Size([1, 107136, 2]))
+    >>> cls, box, d = net(pts, torch.ones(3, dtype=torch.long), torch.tensor([[0, 40, 62], [0, 1, 1], [0, 5, 7]]), 1)
+    >>> cls.shape, box.shape, d.shape  # 40 x 40 cells x 2 anchors
+    (torch.Size([1, 3200]), torch.Size([1, 3200, 7]), torch.Size([1, 3200, 2]))
     """
 
     def __init__(self, variant: PillarsVariant, num_anchors: int):

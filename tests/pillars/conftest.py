@@ -85,3 +85,15 @@ def near_kitti(tmp_path_factory) -> Path:
     """Vehicles within 11 m (inside :func:`small_profile`'s range): 3 train, 1 test frame."""
     return write_synthetic_kitti(tmp_path_factory.mktemp("near"), {"train": 3, "val": 0, "test": 1}, seed=3,
                                  vehicles=5, max_distance_m=11.0)
+
+
+@pytest.fixture(autouse=True)
+def _one_torch_thread():
+    """Tests run torch on one thread: their networks are tiny, and on a shared 2-core machine two
+    OpenMP threads that wait for each other at every op made a 2 s test take 40 s."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
