@@ -1,0 +1,1 @@
+"""SUMO side of the simulation: the intersection network, seeded demand, libsumo stepping."""
