@@ -253,6 +253,32 @@ class DatasetConfig:
         return "train"
 
 
+@dataclass(frozen=True)
+class LabelConfig:
+    """How ground truth is cut from the simulation.
+
+    An object is in ``label_K`` when some part of its 2D box is inside image K, at least
+    ``min_box_px`` wide and high, and at least ``min_visible_fraction`` of its camera-facing
+    surface passes the depth test against the rendered depth map. KITTI's occlusion level is
+    0 for a visible fraction >= ``occlusion_fractions[0]``, 1 for >= ``occlusion_fractions[1]``,
+    else 2. ``label_velo`` holds every vehicle whose centre lies within the LiDAR range.
+    """
+
+    min_visible_fraction: float = 0.05
+    min_box_px: float = 2.0
+    occlusion_fractions: tuple[float, float] = (0.8, 0.4)
+    surface_samples: int = 400
+
+    def __post_init__(self) -> None:
+        _check(0 <= self.min_visible_fraction < 1, "min_visible_fraction",
+               f"must be in [0, 1), got {self.min_visible_fraction}")
+        _check(0 <= self.min_box_px <= 100, "min_box_px", f"must be in [0, 100], got {self.min_box_px}")
+        hi, lo = self.occlusion_fractions
+        _check(0 < lo < hi <= 1, "occlusion_fractions", f"need 0 < second < first <= 1, got {hi}, {lo}")
+        _check(20 <= self.surface_samples <= 100_000, "surface_samples",
+               f"must be in [20, 100000], got {self.surface_samples}")
+
+
 # --------------------------------------------------------------------------- profile
 
 
@@ -264,6 +290,7 @@ class Profile:
     rig: RigConfig = field(default_factory=RigConfig)
     traffic: TrafficConfig = field(default_factory=TrafficConfig)
     dataset: DatasetConfig = field(default_factory=DatasetConfig)
+    labels: LabelConfig = field(default_factory=LabelConfig)
 
 
 # --------------------------------------------------------------------------- loading

@@ -162,6 +162,26 @@ def box_corners(boxes: np.ndarray) -> np.ndarray:
     return local @ np.swapaxes(rot, -1, -2) + boxes[..., None, 0:3]
 
 
+def transform_boxes(boxes: np.ndarray, matrix: np.ndarray) -> np.ndarray:
+    """Move z-up boxes by a transform that rotates about z only (world <-> lidar).
+
+    Args:
+        boxes: ``(..., 7)`` ``(x, y, z, l, w, h, yaw)`` in frame A (centre, metres, radians).
+        matrix: ``(4, 4)`` frame A -> frame B, rotation about z plus translation.
+
+    Returns:
+        ``(..., 7)`` boxes in frame B, yaw wrapped to ``[-pi, pi)``.
+    """
+    matrix = np.asarray(matrix, dtype=np.float64)
+    if not np.allclose(matrix[2, :3], [0, 0, 1], atol=1e-9):
+        raise ValueError("transform_boxes needs a transform that keeps z vertical")
+    boxes = np.asarray(boxes, dtype=np.float64)
+    out = boxes.copy()
+    out[..., 0:3] = transform_points(matrix, boxes[..., 0:3])
+    out[..., 6] = wrap_angle(boxes[..., 6] + np.arctan2(matrix[1, 0], matrix[0, 0]))
+    return out
+
+
 def box_bottom_centre(boxes: np.ndarray) -> np.ndarray:
     """``(..., 3)`` centre of the bottom face of ``(..., 7)`` z-up boxes (metres)."""
     boxes = np.asarray(boxes, dtype=np.float64)

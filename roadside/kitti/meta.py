@@ -2,8 +2,9 @@
 
 What KITTI's 15 columns cannot hold and evaluation needs: for every object of
 ``label_velo/ID.txt`` (same order) its track id, SUMO vehicle type, LiDAR points on it and
-distance from the pole; for each camera the rows of ``label_K/ID.txt`` as indices into that
-list and the visible fraction of each. Objects with ``num_lidar_points == 0`` had no LiDAR
+distance from the pole; for each camera, per row of ``label_K/ID.txt``, its track id, its
+index into that list (-1 for a vehicle the camera sees beyond the LiDAR's range, which is in
+``label_K`` but not in ``label_velo``) and its visible fraction. Objects with ``num_lidar_points == 0`` had no LiDAR
 return: the evaluator ignores them rather than counting them as misses.
 """
 
@@ -31,8 +32,10 @@ class FrameMeta:
         vtype: ``(N,)`` str, SUMO vehicle type id.
         num_lidar_points: ``(N,)`` int, LiDAR returns on the object in this sweep.
         distance_m: ``(N,)`` float, horizontal distance of the box centre from the pole.
-        camera_rows: per camera K, ``(M_K,)`` int indices into the N objects, in ``label_K`` order.
-        camera_visible: per camera K, ``(M_K,)`` float visible fraction of each of those objects.
+        camera_track_id: per camera K, ``(M_K,)`` str track id of each ``label_K`` row.
+        camera_rows: per camera K, ``(M_K,)`` int index of each ``label_K`` row into the N objects (-1: not
+            in ``label_velo``).
+        camera_visible: per camera K, ``(M_K,)`` float visible fraction of each ``label_K`` row.
     """
 
     frame_id: str
@@ -42,6 +45,7 @@ class FrameMeta:
     vtype: np.ndarray
     num_lidar_points: np.ndarray
     distance_m: np.ndarray
+    camera_track_id: tuple[np.ndarray, ...]
     camera_rows: tuple[np.ndarray, ...]
     camera_visible: tuple[np.ndarray, ...]
 
@@ -55,8 +59,9 @@ class FrameMeta:
                 for t, v, n, d in zip(self.track_id, self.vtype, self.num_lidar_points, self.distance_m)
             ],
             "cameras": [
-                {"rows": [int(r) for r in rows], "visible_fraction": [round(float(f), 4) for f in vis]}
-                for rows, vis in zip(self.camera_rows, self.camera_visible)
+                {"track_id": [str(t) for t in ids], "rows": [int(r) for r in rows],
+                 "visible_fraction": [round(float(f), 4) for f in vis]}
+                for ids, rows, vis in zip(self.camera_track_id, self.camera_rows, self.camera_visible)
             ],
         }
         return json.dumps(data, indent=1, sort_keys=True) + "\n"
@@ -76,6 +81,7 @@ def parse_meta(text: str, path: str | Path = "<meta>") -> FrameMeta:
             vtype=np.array([o["vtype"] for o in objects], dtype=str),
             num_lidar_points=np.array([o["num_lidar_points"] for o in objects], dtype=np.int64),
             distance_m=np.array([o["distance_m"] for o in objects], dtype=np.float64),
+            camera_track_id=tuple(np.array(c["track_id"], dtype=str) for c in cams),
             camera_rows=tuple(np.array(c["rows"], dtype=np.int64) for c in cams),
             camera_visible=tuple(np.array(c["visible_fraction"], dtype=np.float64) for c in cams),
         )

@@ -10,10 +10,10 @@ netedit.
 
 from __future__ import annotations
 
+import re
 import subprocess
 from dataclasses import dataclass
 from pathlib import Path
-from xml.sax.saxutils import quoteattr
 
 from roadside.config import TrafficConfig
 from roadside.sim.sumo_home import sumo_binary
@@ -90,17 +90,8 @@ def build_network(traffic: TrafficConfig, out_dir: str | Path) -> NetworkFiles:
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
         raise RuntimeError(f"netconvert failed ({proc.returncode}) for {files.edges}:\n{proc.stderr.strip()}")
+    # netconvert opens the file with a comment holding the time and absolute input paths; drop it
+    # so that the same config always writes the same bytes.
+    text = files.net.read_text()
+    files.net.write_text(re.sub(r"<!-- generated on .*?-->\s*", "", text, count=1, flags=re.S))
     return files
-
-
-def sumocfg_xml(net: Path, routes: Path, step_length_s: float, seed: int) -> str:
-    """A ``.sumocfg`` that opens the network and its routes in sumo or sumo-gui."""
-    return (
-        "<configuration>\n"
-        f"  <input>\n    <net-file value={quoteattr(net.name)}/>\n    <route-files value={quoteattr(routes.name)}/>\n"
-        "  </input>\n"
-        f'  <time>\n    <step-length value="{step_length_s}"/>\n  </time>\n'
-        f'  <random_number>\n    <seed value="{seed}"/>\n  </random_number>\n'
-        '  <processing>\n    <time-to-teleport value="-1"/>\n  </processing>\n'
-        "</configuration>\n"
-    )

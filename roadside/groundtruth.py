@@ -1,0 +1,185 @@
+"""Ground truth of one frame: what each sensor really saw of the simulated vehicles.
+
+* camera K: the 2D box from the 8 projected corners (Eqs. 1-4, clipped to the image), the
+  truncation (fraction of that box outside the image) and the visible fraction of the vehicle's
+  camera-facing surface, from a depth test of surface samples against camera K's rendered
+  depth map; the visible fraction sets KITTI's occlusion level and whether the object is in
+  ``label_K`` at all.
+* LiDAR: the number of returns on each vehicle (from the ray caster's per-point instance ids);
+  every vehicle within range is in ``label_velo``, those with no return are flagged in the meta.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from roadside.config import LabelConfig, RigConfig
+from roadside.geometry import (
+    box_corners,
+    boxes_to_image_2d,
+    lidar_to_reference,
+    observation_angle,
+    rotation_z,
+    transform_boxes,
+    transform_points,
+    wrap_angle,
+)
+from roadside.kitti.calib import Calib
+from roadside.kitti.labels import KittiLabels
+from roadside.rig import camera_to_world, world_to_lidar
+from roadside.sim.state import VehicleStates
+
+#: Depth-test tolerance: a sample is visible when it is no farther than the rendered depth plus this.
+DEPTH_TOLERANCE_M = 0.08
+DEPTH_TOLERANCE_REL = 0.004
+
+
+@dataclass(frozen=True)
+class SurfaceSamples:
+    """Points on a vehicle's surface with outward normals, vehicle frame (origin at the box centre,
+    x forward, y left, z up, metres): ``points`` ``(M, 3)``, ``normals`` ``(M, 3)`` unit."""
+
+    points: np.ndarray
+    normals: np.ndarray
+
+
+@dataclass(frozen=True)
+class CameraTruth:
+    """The vehicles camera K sees, as indices into the frame's vehicles.
+
+    Attributes:
+        rows: ``(M,)`` int, vehicle indices in label-file order (nearest first).
+        bbox: ``(M, 4)`` ``left top right bottom`` pixels, clipped to the image.
+        truncation: ``(M,)`` fraction of the unclipped 2D box outside the image.
+        occlusion: ``(M,)`` int KITTI occlusion level 0, 1 or 2.
+        visible_fraction: ``(M,)`` visible fraction of the camera-facing surface.
+    """
+
+    rows: np.ndarray
+    bbox: np.ndarray
+    truncation: np.ndarray
+    occlusion: np.ndarray
+    visible_fraction: np.ndarray
+
+
+def samples_to_world(vehicles: VehicleStates, samples: dict[str, SurfaceSamples]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """All vehicles' surface samples in the world frame.
+
+    Returns ``points`` ``(S, 3)`` metres, ``normals`` ``(S, 3)`` and ``owner`` ``(S,)`` vehicle index.
+    """
+    pts, nrm, owner = [], [], []
+    for i in range(len(vehicles)):
+        s = samples[str(vehicles.vtype[i])]
+        rot = rotation_z(vehicles.boxes[i, 6])
+        pts.append(s.points @ rot.T + vehicles.boxes[i, :3])
+        nrm.append(s.normals @ rot.T)
+        owner.append(np.full(len(s.points), i))
+    if not pts:
+        return np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0, dtype=np.int64)
+    return np.concatenate(pts), np.concatenate(nrm), np.concatenate(owner)
+
+
+def visible_fractions(
+    vehicles: VehicleStates,
+    samples: dict[str, SurfaceSamples],
+    rig: RigConfig,
+    calib: Calib,
+    depth: np.ndarray,
+) -> np.ndarray:
+    """``(K, N)`` fraction of each vehicle's camera-facing, in-image surface samples that pass the depth test.
+
+    Args:
+        depth: ``(K, H, W)`` rendered depth of each camera, metres along its optical axis (0 = nothing).
+    """
+    n, k_cams = len(vehicles), depth.shape[0]
+    out = np.zeros((k_cams, n))
+    if n == 0:
+        return out
+    points, normals, owner = samples_to_world(vehicles, samples)
+    points_lidar = transform_points(world_to_lidar(rig), points)
+    height, width = depth.shape[1:]
+    for k in range(k_cams):
+        centre = camera_to_world(rig, k)[:3, 3]
+        facing = np.einsum("ij,ij->i", normals, centre - points) > 0
+        uv, z = calib.lidar_to_image(points_lidar, k)
+        col, row = np.floor(uv[:, 0]).astype(np.int64), np.floor(uv[:, 1]).astype(np.int64)
+        inside = facing & (z > 0.1) & (col >= 0) & (col < width) & (row >= 0) & (row < height)
+        rendered = np.zeros_like(z)
+        rendered[inside] = depth[k, row[inside], col[inside]]
+        visible = inside & (rendered > 0) & (z <= rendered + DEPTH_TOLERANCE_M + DEPTH_TOLERANCE_REL * z)
+        counted = np.bincount(owner[inside], minlength=n)
+        seen = np.bincount(owner[visible], minlength=n)
+        out[k] = np.where(counted > 0, seen / np.maximum(counted, 1), 0.0)
+    return out
+
+
+def camera_truth(
+    vehicles: VehicleStates,
+    samples: dict[str, SurfaceSamples],
+    rig: RigConfig,
+    calib: Calib,
+    depth: np.ndarray,
+    cfg: LabelConfig,
+) -> list[CameraTruth]:
+    """For each camera, the vehicles it sees with 2D box, truncation and occlusion (see module doc)."""
+    boxes_lidar = transform_boxes(vehicles.boxes, world_to_lidar(rig))
+    corners_ref = lidar_to_reference(box_corners(boxes_lidar), calib.Tr_velo_to_cam)
+    visible = visible_fractions(vehicles, samples, rig, calib, depth)
+    height, width = depth.shape[1:]
+    truths = []
+    for k in range(depth.shape[0]):
+        cam = calib.reference_to_camera(k)
+        corners_cam = transform_points(cam, corners_ref)
+        bbox, trunc, in_front = boxes_to_image_2d(corners_cam, calib.intrinsics(k), width, height)
+        size_ok = ((bbox[:, 2] - bbox[:, 0]) >= cfg.min_box_px) & ((bbox[:, 3] - bbox[:, 1]) >= cfg.min_box_px)
+        keep = in_front & (trunc < 1.0) & size_ok & (visible[k] >= cfg.min_visible_fraction)
+        rows = np.flatnonzero(keep)
+        dist = np.linalg.norm(corners_cam[rows].mean(1), axis=1)
+        rows = rows[np.argsort(dist, kind="stable")]
+        vis = visible[k, rows]
+        hi, lo = cfg.occlusion_fractions
+        occl = np.where(vis >= hi, 0, np.where(vis >= lo, 1, 2)).astype(np.int64)
+        truths.append(CameraTruth(rows=rows, bbox=bbox[rows], truncation=trunc[rows], occlusion=occl,
+                                  visible_fraction=vis))
+    return truths
+
+
+def lidar_points_per_vehicle(instance: np.ndarray, num_vehicles: int) -> np.ndarray:
+    """``(N,)`` LiDAR returns on each vehicle, from per-point instance ids ``(P,)`` (-1 = static world)."""
+    instance = np.asarray(instance)
+    return np.bincount(instance[instance >= 0], minlength=num_vehicles)[:num_vehicles]
+
+
+def in_lidar_range(vehicles: VehicleStates, rig: RigConfig) -> np.ndarray:
+    """``(N,)`` bool, the box centre lies within ``rig.lidar.range_m`` (horizontal) of the LiDAR."""
+    boxes_lidar = transform_boxes(vehicles.boxes, world_to_lidar(rig))
+    return np.hypot(boxes_lidar[:, 0], boxes_lidar[:, 1]) <= rig.lidar.range_m
+
+
+def velo_labels(vehicles: VehicleStates, rows: np.ndarray, rig: RigConfig, calib: Calib) -> KittiLabels:
+    """``label_velo`` of the vehicles ``rows``: 3D boxes in the reference frame, 2D fields zero."""
+    boxes_lidar = transform_boxes(vehicles.boxes[rows], world_to_lidar(rig))
+    labels = KittiLabels.from_lidar_boxes(boxes_lidar, calib.Tr_velo_to_cam, vehicles.kitti_types()[rows])
+    alpha = observation_angle(labels.rotation_y, labels.location)
+    return replace(labels, alpha=alpha)
+
+
+def camera_labels(vehicles: VehicleStates, truth: CameraTruth, rig: RigConfig, calib: Calib, k: int) -> KittiLabels:
+    """``label_K``: location and ``rotation_y`` in the reference frame, the 2D box in image K,
+    ``alpha`` seen from camera K (about its level vertical axis, as KITTI's cameras are level)."""
+    boxes_lidar = transform_boxes(vehicles.boxes[truth.rows], world_to_lidar(rig))
+    labels = KittiLabels.from_lidar_boxes(
+        boxes_lidar, calib.Tr_velo_to_cam, vehicles.kitti_types()[truth.rows], bbox=truth.bbox,
+        truncated=np.round(truth.truncation, 2), occluded=truth.occlusion,
+    )
+    yaw_k = np.radians(rig.camera_yaws_deg[k])  # relative to the LiDAR's +x
+    # camera K's level frame: the reference frame turned about its (vertical) y axis by the camera's yaw
+    level = rotation_z(-yaw_k)
+    boxes_level = boxes_lidar.copy()
+    boxes_level[:, :3] = boxes_lidar[:, :3] @ level.T
+    boxes_level[:, 6] = wrap_angle(boxes_lidar[:, 6] - yaw_k)
+    level_labels = KittiLabels.from_lidar_boxes(boxes_level, calib.Tr_velo_to_cam, labels.type)
+    alpha = observation_angle(level_labels.rotation_y, level_labels.location)
+    return replace(labels, alpha=alpha)

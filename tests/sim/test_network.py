@@ -1,0 +1,40 @@
+import sumolib
+
+from roadside.config import TrafficConfig
+from roadside.sim.network import ARMS, build_network, incoming_edge, outgoing_edge
+
+
+def test_network_is_a_signalised_four_arm_intersection(tmp_path):
+    traffic = TrafficConfig()
+    files = build_network(traffic, tmp_path)
+    net = sumolib.net.readNet(str(files.net), withInternal=True, withPedestrianConnections=True, withPrograms=True)
+    centre = net.getNode("C")
+    assert centre.getType() == "traffic_light"
+    assert abs(centre.getCoord()[0]) < 1e-6 and abs(centre.getCoord()[1]) < 1e-6  # junction at the world origin
+    for arm in ARMS:
+        for edge_id in (incoming_edge(arm), outgoing_edge(arm)):
+            edge = net.getEdge(edge_id)
+            lanes = edge.getLanes()
+            car_lanes = [ln for ln in lanes if ln.allows("passenger")]
+            walk_lanes = [ln for ln in lanes if ln.getPermissions() == {"pedestrian"}]
+            assert len(car_lanes) == traffic.lanes_per_direction >= 2
+            assert len(walk_lanes) == 1 and abs(walk_lanes[0].getWidth() - traffic.sidewalk_width_m) < 1e-6
+            assert edge.getLength() >= 120 - 25  # arm of 150 m minus the junction
+    crossings = [e for e in net.getEdges(withInternal=True) if e.getFunction() == "crossing"]
+    assert len(crossings) == 4
+    tls = net.getTLS("C")
+    programs = tls.getPrograms()
+    assert programs and len(next(iter(programs.values())).getPhases()) >= 4
+
+
+def test_network_files_are_deterministic(tmp_path):
+    a = build_network(TrafficConfig(), tmp_path / "a")
+    b = build_network(TrafficConfig(), tmp_path / "b")
+    assert a.net.read_bytes() == b.net.read_bytes()
+    assert a.nodes.read_text() == b.nodes.read_text()
+
+
+def test_arm_length_follows_config(tmp_path):
+    files = build_network(TrafficConfig(arm_length_m=300), tmp_path)
+    net = sumolib.net.readNet(str(files.net))
+    assert abs(net.getNode("E").getCoord()[0] - 300) < 1e-6

@@ -1,0 +1,103 @@
+import numpy as np
+import pytest
+
+from roadside.config import LabelConfig, RigConfig
+from roadside.groundtruth import (
+    SurfaceSamples,
+    camera_labels,
+    camera_truth,
+    in_lidar_range,
+    lidar_points_per_vehicle,
+    velo_labels,
+    visible_fractions,
+)
+from roadside.kitti.calib import calib_from_rig
+from roadside.sim.state import VehicleStates
+
+RIG = RigConfig()
+CALIB = calib_from_rig(RIG)
+
+
+def box_samples(l, w, h, n=600, seed=0):
+    """Points on the faces of an l x w x h box centred at the origin, with outward normals."""
+    rng = np.random.default_rng(seed)
+    axis = rng.integers(0, 3, n)
+    sign = rng.choice([-1.0, 1.0], n)
+    half = np.array([l, w, h]) / 2
+    pts = rng.uniform(-1, 1, (n, 3)) * half
+    pts[np.arange(n), axis] = sign * half[axis]
+    normals = np.zeros((n, 3))
+    normals[np.arange(n), axis] = sign
+    return SurfaceSamples(points=pts, normals=normals)
+
+
+def vehicles_at(xy_list, yaw=0.0):
+    n = len(xy_list)
+    boxes = np.array([[x, y, 0.75, 4.5, 1.8, 1.5, yaw] for x, y in xy_list])
+    return VehicleStates(track_id=np.array([f"v{i}" for i in range(n)]), vtype=np.array(["car_0"] * n),
+                         vclass=np.array(["car"] * n), boxes=boxes, color=np.ones((n, 3)), speed_mps=np.zeros(n))
+
+
+SAMPLES = {"car_0": box_samples(4.5, 1.8, 1.5)}
+FAR = np.full((4, 480, 640), 1000.0, dtype=np.float32)
+
+
+def test_unoccluded_vehicle_is_fully_visible_in_its_camera_only():
+    v = vehicles_at([(20.0, 1.75)])  # 20 m east: camera 2's arm
+    vis = visible_fractions(v, SAMPLES, RIG, CALIB, FAR)
+    assert vis[2, 0] == pytest.approx(1.0)
+    assert vis[0, 0] == 0.0  # camera 0 looks west
+
+
+def test_occluder_in_depth_map_hides_vehicle():
+    v = vehicles_at([(20.0, 1.75)])
+    near = FAR.copy()
+    near[2] = 5.0  # something 5 m in front of camera 2 covers the whole image
+    assert visible_fractions(v, SAMPLES, RIG, CALIB, near)[2, 0] == 0.0
+    half = FAR.copy()
+    uv, _ = CALIB.lidar_to_image(np.array([20.0, 1.75, -2.4]), 2)
+    half[2, :, : int(uv[0])] = 5.0  # the left half of the vehicle hidden
+    frac = visible_fractions(v, SAMPLES, RIG, CALIB, half)[2, 0]
+    assert 0.2 < frac < 0.8
+
+
+def test_camera_truth_box_truncation_and_occlusion_levels():
+    v = vehicles_at([(20.0, 1.75), (30.0, 1.75)])
+    near = FAR.copy()
+    truths = camera_truth(v, SAMPLES, RIG, CALIB, near, LabelConfig())
+    t = truths[2]
+    assert t.rows.tolist() == [0, 1]  # nearest first
+    assert np.all(t.occlusion == 0) and np.all(t.truncation == 0)
+    # the 2D box contains the projected box centre and is taller for the nearer vehicle
+    uv, _ = CALIB.lidar_to_image(np.array([20.0, 1.75, -3.17 + 0.75]), 2)
+    l, top, r, b = t.bbox[0]
+    assert l < uv[0] < r and top < uv[1] < b
+    assert (t.bbox[0, 3] - t.bbox[0, 1]) > (t.bbox[1, 3] - t.bbox[1, 1])
+    assert len(truths[0].rows) == 0
+
+
+def test_hidden_vehicle_is_not_in_the_camera_label():
+    v = vehicles_at([(20.0, 1.75)])
+    hidden = FAR.copy()
+    hidden[2] = 2.0
+    assert len(camera_truth(v, SAMPLES, RIG, CALIB, hidden, LabelConfig())[2].rows) == 0
+
+
+def test_lidar_counts_and_range():
+    assert lidar_points_per_vehicle(np.array([-1, 0, 0, 2, -1]), 3).tolist() == [2, 0, 1]
+    v = vehicles_at([(20.0, 0.0), (120.0, 0.0)])
+    assert in_lidar_range(v, RIG).tolist() == [True, False]
+
+
+def test_label_rows_roundtrip_to_boxes():
+    v = vehicles_at([(20.0, 1.75), (-40.0, -5.25)], yaw=np.pi)
+    velo = velo_labels(v, np.array([0, 1]), RIG, CALIB)
+    boxes = velo.lidar_boxes(CALIB.Tr_velo_to_cam)
+    np.testing.assert_allclose(boxes[:, :2], v.boxes[:, :2], atol=1e-9)
+    np.testing.assert_allclose(boxes[:, 2], v.boxes[:, 2] - RIG.height_m, atol=1e-9)  # lidar frame: road at -3.17
+    assert np.all(velo.bbox == 0)
+    t = camera_truth(v, SAMPLES, RIG, CALIB, FAR, LabelConfig())[2]
+    cam = camera_labels(v, t, RIG, CALIB, 2)
+    # camera 2 looks along the LiDAR's +x: its alpha is KITTI's usual ry - atan2(x, z)
+    assert cam.alpha[0] == pytest.approx(
+        (cam.rotation_y[0] - np.arctan2(cam.location[0, 0], cam.location[0, 2]) + np.pi) % (2 * np.pi) - np.pi)
