@@ -38,7 +38,7 @@ def sumo_pose_to_box(front_xy: np.ndarray, angle_deg: np.ndarray, length_m: np.n
         ``centre_xy`` ``(..., 2)`` metres and ``yaw`` ``(...)`` radians counter-clockwise from east.
 
     >>> c, yaw = sumo_pose_to_box(np.array([10.0, 0.0]), np.array(90.0), np.array(4.0))  # heading east
-    >>> c.round(6).tolist(), round(float(yaw), 6)
+    >>> (c.round(6) + 0.0).tolist(), round(float(yaw), 6)
     ([8.0, 0.0], 0.0)
     """
     angle = np.radians(np.asarray(angle_deg, dtype=np.float64))
