@@ -35,7 +35,7 @@ unit: setup
 	$(PY) -m pytest -q
 
 reproduce: setup
-	$(PY) -m roadside notebooks --profile $(PROFILE) --out results/notebooks
+	$(PY) -m roadside notebooks --profile $(PROFILE) --out results/notebooks --results results
 
 lab: setup
 	$(VENV)/bin/jupyter lab notebooks

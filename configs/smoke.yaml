@@ -3,8 +3,9 @@ name: smoke
 traffic:
   arm_length_m: 120
 dataset:
+  frames: 18
   num_scenarios: 3
   val_scenarios: 1
   test_scenarios: 1
   warmup_s: 40
-  record_every_steps: 10
+  record_every_steps: 20

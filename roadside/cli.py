@@ -10,7 +10,7 @@ import sys
 def _notebooks(args: argparse.Namespace) -> int:
     from roadside.notebooks import run_notebooks
 
-    run_notebooks(args.profile, args.out, only=args.only)
+    run_notebooks(args.profile, args.out, results_dir=args.results, only=args.only)
     return 0
 
 
@@ -39,6 +39,7 @@ def build_parser() -> argparse.ArgumentParser:
     nb = sub.add_parser("notebooks", help="run the numbered notebooks with papermill")
     nb.add_argument("--profile", default="cpu", help="profile name (configs/NAME.yaml) or YAML path")
     nb.add_argument("--out", required=True, help="folder for the executed notebooks")
+    nb.add_argument("--results", default="", help="folder for tables/figures/metrics (default build/results-PROFILE)")
     nb.add_argument("--only", nargs="*", help="run only notebooks whose names start with these prefixes")
     nb.set_defaults(func=_notebooks)
     return parser

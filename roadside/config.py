@@ -208,6 +208,9 @@ class VehicleMix:
 class DatasetConfig:
     """How a dataset is recorded: scenarios (one seed and one libsumo process each), warm-up, sampling.
 
+    ``frames`` and ``seed`` are the profile's dataset (``python -m roadside simulate`` may override them);
+    the frames are spread evenly over ``num_scenarios`` scenarios.
+
     Each scenario draws its demand (vehicles per hour per arm, uniform in ``demand_veh_h_range``),
     its vehicle mix (``mix`` jittered by ``mix_jitter``) and its signal timing (green per phase,
     uniform in ``green_s_range``) from its own seed. Frames are recorded every ``record_every_steps``
@@ -216,6 +219,8 @@ class DatasetConfig:
     no two neighbouring frames ever fall in different splits.
     """
 
+    frames: int = 2000
+    seed: int = 0
     num_scenarios: int = 12
     val_scenarios: int = 2
     test_scenarios: int = 2
@@ -227,6 +232,8 @@ class DatasetConfig:
     mix_jitter: float = 0.5
 
     def __post_init__(self) -> None:
+        _check(1 <= self.frames <= 10_000_000, "frames", f"must be in [1, 10000000], got {self.frames}")
+        _check(self.seed >= 0, "seed", f"must be >= 0, got {self.seed}")
         _check(1 <= self.num_scenarios <= 10_000, "num_scenarios",
                f"must be in [1, 10000], got {self.num_scenarios}")
         _check(self.val_scenarios >= 0 and self.test_scenarios >= 0, "val_scenarios/test_scenarios",
@@ -356,9 +363,24 @@ def to_dict(obj: Any) -> Any:
     """A config as plain data (for manifests and tables): dataclasses to dicts, tuples to lists."""
     if dataclasses.is_dataclass(obj):
         return {f.name: to_dict(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
-    if isinstance(obj, tuple):
+    if isinstance(obj, (tuple, list)):
         return [to_dict(v) for v in obj]
+    if isinstance(obj, dict):
+        return {k: to_dict(v) for k, v in obj.items()}
     return obj
+
+
+def fingerprint(obj: Any, length: int = 10) -> str:
+    """A short stable hash of a config (or any plain data): same values, same hash, across runs and machines.
+
+    >>> fingerprint(LidarConfig()) == fingerprint(LidarConfig())
+    True
+    """
+    import hashlib
+    import json
+
+    text = json.dumps(to_dict(obj), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:length]
 
 
 def profile_path(name_or_path: str | Path) -> Path:

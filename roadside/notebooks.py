@@ -12,10 +12,12 @@ def numbered_notebooks(folder: Path = NOTEBOOKS_DIR) -> list[Path]:
     return sorted(p for p in folder.glob("[0-9][0-9]_*.ipynb"))
 
 
-def run_notebooks(profile: str, out_dir: str | Path, only: list[str] | None = None) -> list[Path]:
+def run_notebooks(profile: str, out_dir: str | Path, results_dir: str | Path | None = None,
+                  only: list[str] | None = None) -> list[Path]:
     """Execute every numbered notebook (or those whose name starts with one of ``only``) with papermill.
 
-    Each notebook gets the parameter ``profile``; the executed copy goes to ``out_dir``.
+    Each notebook gets the parameters ``profile`` and ``results_dir`` (where its tables, figures
+    and metrics go; empty: ``build/results-<profile>``); the executed copy goes to ``out_dir``.
     Returns the executed notebooks' paths. A failing cell raises papermill's error, naming the notebook.
     """
     import papermill
@@ -28,7 +30,7 @@ def run_notebooks(profile: str, out_dir: str | Path, only: list[str] | None = No
             continue
         target = out_dir / nb.name
         print(f"papermill {nb.name} (profile={profile}) -> {target}", flush=True)
-        papermill.execute_notebook(str(nb), str(target), parameters={"profile": profile}, cwd=str(nb.parent),
+        papermill.execute_notebook(str(nb), str(target), parameters={"profile": profile, "results_dir": str(results_dir or "")}, cwd=str(nb.parent),
                                    kernel_name="python3", progress_bar=False)
         done.append(target)
     return done

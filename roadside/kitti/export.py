@@ -281,3 +281,34 @@ def simulate(profile: Profile, out_dir: str | Path, frames: int, seed: int, work
             if len(missing):
                 no_return[fid] = [str(t) for t in missing]
     return write_manifest(out_dir, record, splits, no_return)
+
+
+def dataset_record_fingerprint(profile: Profile) -> str:
+    """Hash of what a profile's dataset depends on (the rig, traffic, dataset and label configs)."""
+    from roadside.config import fingerprint
+
+    return fingerprint({"rig": profile.rig, "traffic": profile.traffic, "dataset": profile.dataset,
+                        "labels": profile.labels})
+
+
+def default_dataset_dir(profile: Profile) -> Path:
+    """``data/<profile>-<fingerprint>``: a new folder whenever a setting the data depends on changes."""
+    from roadside.paths import DATA_DIR
+
+    return DATA_DIR / f"{profile.name}-{dataset_record_fingerprint(profile)}"
+
+
+def ensure_dataset(profile: Profile, out_dir: str | Path | None = None, workers: int = 2) -> Path:
+    """The profile's dataset folder, simulated (or finished, if interrupted) only when its manifest is missing.
+
+    Returns the folder; ``KittiDataset(folder)`` reads it.
+    """
+    out_dir = Path(out_dir) if out_dir is not None else default_dataset_dir(profile)
+    manifest = out_dir / "manifest.json"
+    if manifest.is_file():
+        record = _run_record(profile, profile.dataset.seed, profile.dataset.frames)
+        stored = json.loads(manifest.read_text())
+        if all(stored.get(k) == v for k, v in record.items()):
+            return out_dir
+    simulate(profile, out_dir, profile.dataset.frames, profile.dataset.seed, workers=workers)
+    return out_dir
