@@ -9,7 +9,7 @@ def test_save_table_writes_csv_and_markdown(tmp_path):
     back = list(csv.DictReader(csv_path.open()))
     assert back[0] == {"name": "a|b", "ap": "91.23", "pair": "1, 2"} and back[1]["ap"] == ""
     md = md_path.read_text()
-    assert md.startswith("**T**") and "a\\|b" in md and md.count("\n|") == 3
+    assert md.startswith("**T**") and "a\\|b" in md and md.count("\n|") == 4
 
 
 def test_markdown_column_selection():

@@ -20,6 +20,6 @@ def test_coverage_map_draws_network_and_sensors(tmp_path):
     assert len(polys["road"]) == 16 and len(polys["sidewalk"]) == 8 and len(polys["crossing"]) == 4
     ax = plot_coverage(net, RigConfig())
     labels = ax.get_legend_handles_labels()[1]
-    assert sum("camera" in lab for lab in labels) == 4 and any("LiDAR range 100 m" in lab for lab in labels)
+    assert sum(lab.startswith("camera") for lab in labels) == 4 and any("LiDAR range 100 m" in lab for lab in labels)
     ax.figure.savefig(tmp_path / "fig1.png")
     assert (tmp_path / "fig1.png").stat().st_size > 10_000
