@@ -1,0 +1,17 @@
+"""Evaluation of detections against ground truth, the protocol of KITTI (and COCO for 2D).
+
+Modules, one job each:
+
+* :mod:`roadside.evaluate.iou`: 2D IoU and exact rotated BEV / 3D IoU, vectorised numpy.
+* :mod:`roadside.evaluate.matching`: the greedy ground-truth <-> detection assignment, batched over frames.
+* :mod:`roadside.evaluate.kitti_ap`: AP R40 / R11 as the KITTI devkit computes it, difficulty filters.
+* :mod:`roadside.evaluate.coco_ap`: COCO-style AP50 and AP50:95 for 2D boxes.
+* :mod:`roadside.evaluate.evaluator`: ``evaluate`` (in memory) and ``evaluate_dataset`` (label folders).
+* :mod:`roadside.evaluate.report`: tables, JSON and precision-recall plots.
+* :mod:`roadside.evaluate.config`: :class:`EvalConfig`, the ``evaluate:`` section of a profile.
+
+This package imports nothing at the top level on purpose: ``roadside.config`` imports
+:mod:`roadside.evaluate.config`, so the heavier modules (which read calibrations through
+``roadside.config``) are imported from their own names, e.g.
+``from roadside.evaluate.evaluator import evaluate``.
+"""
