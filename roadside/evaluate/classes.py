@@ -1,0 +1,80 @@
+"""Which label types an evaluated class scores, ignores, or leaves to other classes.
+
+KITTI scores ``Car`` with ``Van`` as its *neighbouring class*: a van is neither a car to be found
+nor a false positive when a car detector fires on it (ground-truth flag 1, "ignored"), because the
+two look alike. Every other type (Truck, Tram, Pedestrian...) is simply another class: it is not
+ground truth for cars, and a car detection on it is a false positive.
+
+The paper scores one class, **vehicle**, made of every motor-vehicle type the simulation labels
+(Car, Van, Truck, Bus). With all of them inside the class, KITTI's Car/Van confusion is absorbed
+and no neighbouring class is left among our labels; a type outside the class (``Pedestrian``,
+``Cyclist``, ``Tram``, ``Misc`` in a foreign dataset) is another class, as KITTI treats Truck for
+Car. ``DontCare`` rows are regions, never objects (see :mod:`roadside.evaluate.kitti_ap`).
+
+Per-type evaluation (``per_type=True``) scores Car, Van, Truck and Bus separately, each with its
+look-alike as neighbour: Car/Van (KITTI's own pair) and, by the same reasoning, Truck/Bus.
+
+Detections are matched to a class by their ``type`` column, case-insensitively: for ``vehicle``
+any member type or the word ``vehicle`` itself; for a per-type class, that type only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from roadside.kitti.labels import VEHICLE_TYPES
+
+
+@dataclass(frozen=True)
+class ClassSpec:
+    """An evaluated class.
+
+    Attributes:
+        name: the class name reported (and accepted as a detection type).
+        members: ground-truth types scored as this class.
+        neighbours: ground-truth types ignored for this class (flag 1).
+    """
+
+    name: str
+    members: tuple[str, ...]
+    neighbours: tuple[str, ...] = ()
+
+    def gt_validity(self, types: np.ndarray) -> np.ndarray:
+        """``(N,)`` str types -> ``(N,)`` int8: 1 member, 0 neighbour, -1 other.
+
+        >>> VEHICLE.gt_validity(np.array(["Car", "bus", "Pedestrian"])).tolist()
+        [1, 1, -1]
+        """
+        lower = np.char.lower(np.asarray(types, dtype=str))
+        out = np.full(lower.shape, -1, dtype=np.int8)
+        out[np.isin(lower, [n.lower() for n in self.neighbours])] = 0
+        out[np.isin(lower, [m.lower() for m in self.members])] = 1
+        return out
+
+    def is_detection(self, types: np.ndarray) -> np.ndarray:
+        """``(N,)`` detection types -> ``(N,)`` bool, the detection claims this class.
+
+        >>> VEHICLE.is_detection(np.array(["Car", "vehicle", "Cyclist"])).tolist()
+        [True, True, False]
+        """
+        lower = np.char.lower(np.asarray(types, dtype=str))
+        return np.isin(lower, [m.lower() for m in self.members] + [self.name.lower()])
+
+
+#: The paper's single class: every motor vehicle.
+VEHICLE = ClassSpec("vehicle", VEHICLE_TYPES)
+
+#: Per-type classes, each with its look-alike as neighbouring class.
+PER_TYPE = (
+    ClassSpec("Car", ("Car",), ("Van",)),
+    ClassSpec("Van", ("Van",), ("Car",)),
+    ClassSpec("Truck", ("Truck",), ("Bus",)),
+    ClassSpec("Bus", ("Bus",), ("Truck",)),
+)
+
+
+def evaluated_classes(per_type: bool) -> tuple[ClassSpec, ...]:
+    """``(VEHICLE,)`` by default, :data:`PER_TYPE` with ``per_type=True``."""
+    return PER_TYPE if per_type else (VEHICLE,)
