@@ -275,7 +275,7 @@ def _count(table: MatchTable, gt_flags: np.ndarray, det_flags: np.ndarray, min_o
     rows = active.shape[0]
     result = greedy_assign(g[order], d[order], step[order], table.num_gt, table.num_det, rows, cand_active=active)
     has = result.chosen >= 0
-    det_counted = det_flags[np.where(has, result.chosen, 0)] == 0
+    det_counted = np.r_[det_flags, -1][np.where(has, result.chosen, table.num_det)] == 0
     valid = (gt_flags == 0)[None, :]
     detected = has & valid & det_counted
     fn = (~has & valid).sum(axis=1)
