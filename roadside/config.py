@@ -23,6 +23,7 @@ from typing import Any
 
 import yaml
 
+from roadside.evaluate.config import EvalConfig
 from roadside.paths import CONFIGS_DIR
 
 
@@ -298,6 +299,7 @@ class Profile:
     traffic: TrafficConfig = field(default_factory=TrafficConfig)
     dataset: DatasetConfig = field(default_factory=DatasetConfig)
     labels: LabelConfig = field(default_factory=LabelConfig)
+    evaluate: EvalConfig = field(default_factory=EvalConfig)
 
 
 # --------------------------------------------------------------------------- loading
