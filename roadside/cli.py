@@ -23,6 +23,40 @@ def _simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _evaluate(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    from roadside.config import ConfigError, load_profile
+    from roadside.evaluate.config import EvalConfig
+    from roadside.evaluate.evaluator import evaluate_dataset
+    from roadside.evaluate.report import format_table, plot_pr_curves, write_json
+    from roadside.kitti.errors import KittiFormatError
+
+    if args.kind == "2d" and args.camera is None:
+        print("error: --kind 2d needs --camera K (label_velo has no image boxes)", file=sys.stderr)
+        return 2
+    try:
+        config = load_profile(args.profile).evaluate if args.profile else EvalConfig()
+        changes = {}
+        if args.score_threshold is not None:
+            changes["operating_threshold"] = args.score_threshold
+        if args.per_type:
+            changes["per_type"] = True
+        config = dataclasses.replace(config, **changes)
+        ev = evaluate_dataset(args.gt, args.pred, args.split, args.kind, args.camera, config=config,
+                              missing="empty" if args.missing_as_empty else "error", progress=True)
+    except (KittiFormatError, ConfigError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    print(format_table(ev))
+    write_json(ev, args.out)
+    print(f"wrote {args.out}")
+    if args.plot:
+        plot_pr_curves(ev, args.plot)
+        print(f"wrote {args.plot}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m roadside", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -42,6 +76,25 @@ def build_parser() -> argparse.ArgumentParser:
     nb.add_argument("--results", default="", help="folder for tables/figures/metrics (default build/results-PROFILE)")
     nb.add_argument("--only", nargs="*", help="run only notebooks whose names start with these prefixes")
     nb.set_defaults(func=_notebooks)
+
+    ev = sub.add_parser(
+        "evaluate", help="KITTI-protocol AP (R40, R11), recall and COCO AP of a prediction folder",
+        description="Score PRED/label_K/ID.txt (2d, camera K) or PRED/label_velo/ID.txt (bev/3d over 360 "
+                    "degrees; with --camera K, bev/3d of label_K with KITTI difficulty) against a dataset "
+                    "split. Prediction files have 16 KITTI columns, the last the score.")
+    ev.add_argument("--gt", required=True, help="dataset folder (manifest.json, ImageSets/, training/)")
+    ev.add_argument("--pred", required=True, help="prediction folder holding label_K/ or label_velo/")
+    ev.add_argument("--split", required=True, choices=["train", "val", "test"])
+    ev.add_argument("--kind", required=True, choices=["2d", "bev", "3d"])
+    ev.add_argument("--camera", type=int, default=None, help="camera K (required for 2d)")
+    ev.add_argument("--out", required=True, help="JSON file to write")
+    ev.add_argument("--plot", default=None, help="also write precision-recall curves to this PNG")
+    ev.add_argument("--profile", default=None, help="take the evaluate: section of this profile (default: defaults)")
+    ev.add_argument("--score-threshold", type=float, default=None, help="operating point score threshold")
+    ev.add_argument("--per-type", action="store_true", help="score Car/Van/Truck/Bus separately")
+    ev.add_argument("--missing-as-empty", action="store_true",
+                    help="score a frame without a prediction file as no detections (default: error)")
+    ev.set_defaults(func=_evaluate)
     return parser
 
 
