@@ -14,6 +14,13 @@ Classes (:mod:`roadside.evaluate.classes`): the paper's single class ``vehicle``
 Car / Van / Truck / Bus with ``EvalConfig.per_type``; with several classes the headline numbers
 are means over the classes that have ground truth (mAP).
 
+The paper's numbers: its Supplementary Algorithms 1 (3D) and 2 (2D) compute mAP and recall
+from precision and recall (Supplementary Text 1); the pseudo-code itself is not in the text we
+have. Its YOLOv5 "mAP exceeding 90%" is what ultralytics reports (COCO-style, 101 points): compare
+with ``coco_ap50``. Its PointPillars "mAP about 60%" is a KITTI-protocol number: compare with
+``ap_r40`` / ``ap_r11`` of the 3D evaluation (IoU 0.7, ``overall``; the 0.5 variant is reported
+beside it).
+
 Prediction folders: ``PRED/label_K/ID.txt`` (camera K; 2D, or BEV / 3D scored with KITTI
 difficulty) and ``PRED/label_velo/ID.txt`` (BEV / 3D over 360 degrees), 16-column KITTI lines
 (the 16th the score), one file per frame of the split; an empty file means no detections. A
