@@ -615,7 +615,9 @@ def evaluate_dataset(
             else:
                 if camera >= len(meta.camera_rows):
                     raise KittiFormatError(path, f"no camera {camera} entry")
-                n = meta.num_lidar_points[meta.camera_rows[camera]]
+                # row -1: the camera sees a vehicle beyond the LiDAR's range (not in label_velo): no points
+                rows = meta.camera_rows[camera]
+                n = np.r_[meta.num_lidar_points, 0][np.where(rows >= 0, rows, len(meta.num_lidar_points))]
             if len(n) != len(labels):
                 raise KittiFormatError(path, f"{len(n)} objects listed for {folder} but {folder}/{fid}.txt has "
                                              f"{len(labels)} rows")

@@ -43,22 +43,27 @@ def dataset(tmp_path: Path) -> tuple[Path, Path]:
     (root / "ImageSets").mkdir()
     (root / "ImageSets" / "test.txt").write_text("\n".join(IDS) + "\n")
     (root / "manifest.json").write_text("{}")
+    far = np.array([[0.0, 120.0, -2.4, 4.5, 1.9, 1.5, 0.0]])  # camera 2 sees it, the LiDAR cannot (> 100 m)
     for i, fid in enumerate(IDS):
         boxes, bbox = _frame(i)
+        cam_boxes, cam_bbox = np.r_[boxes[:24], far], bbox[:25]
         write_labels(train / "label_velo" / f"{fid}.txt", _labels(boxes))
-        write_labels(train / "label_2" / f"{fid}.txt", _labels(boxes[:24], bbox[:24]))
+        write_labels(train / "label_2" / f"{fid}.txt", _labels(cam_boxes, cam_bbox))
         (train / "calib" / f"{fid}.txt").write_text(format_calib(CALIB))
         points = np.full(40, 120)
         points[5] = 0  # no LiDAR return on object 5: ignored, never found
+        track = np.array([f"v{k}" for k in range(40)])
+        empty = (np.zeros(0, int), np.zeros(0, str), np.zeros(0))
         write_meta(train / "meta" / f"{fid}.json", FrameMeta(
-            frame_id=fid, scenario=0, time_s=float(i), track_id=np.array([f"v{k}" for k in range(40)]),
-            vtype=np.array(["passenger"] * 40), num_lidar_points=points, distance_m=np.hypot(boxes[:, 0], boxes[:, 1]),
-            camera_rows=(np.zeros(0, int), np.zeros(0, int), np.arange(24), np.zeros(0, int)),
-            camera_visible=(np.zeros(0), np.zeros(0), np.ones(24), np.zeros(0))))
+            frame_id=fid, scenario=0, time_s=float(i), track_id=track, vtype=np.array(["passenger"] * 40),
+            num_lidar_points=points, distance_m=np.hypot(boxes[:, 0], boxes[:, 1]),
+            camera_track_id=(empty[1], empty[1], np.append(track[:24], "far"), empty[1]),
+            camera_rows=(empty[0], empty[0], np.r_[np.arange(24), -1], empty[0]),
+            camera_visible=(empty[2], empty[2], np.ones(25), empty[2])))
         keep = np.arange(40) != 5
         score = np.linspace(0.95, 0.55, 40)
         write_labels(pred / "label_velo" / f"{fid}.txt", _labels(boxes[keep], score=score[keep]))
-        write_labels(pred / "label_2" / f"{fid}.txt", _labels(boxes[:24], bbox[:24], score=score[:24]))
+        write_labels(pred / "label_2" / f"{fid}.txt", _labels(cam_boxes, cam_bbox, score=score[:25]))
     return root, pred
 
 
@@ -80,8 +85,12 @@ def test_dataset_2d_camera(dataset):
     assert ev.difficulty == "kitti" and ev.num_frames == 3
     assert ev.ap_r40()["easy"] == 100.0 and ev.coco_ap50 == pytest.approx(100.0)
     # BEV of the camera's labels, scored with KITTI difficulty from the 2D boxes
+    assert ev.result().num_gt()["hard"] == 75
+    # BEV of the camera's labels, scored with KITTI difficulty from the 2D boxes; the vehicle beyond
+    # the LiDAR's range (meta row -1) and object 5 have no points: ignored, not counted (3 x 23)
     bev = evaluate_dataset(root, pred, "test", "bev", camera=2)
     assert bev.levels == ("easy", "moderate", "hard") and bev.ap_r40()["hard"] == 100.0
+    assert bev.result().num_gt()["hard"] == 69
 
 
 def test_missing_prediction_file_is_an_error_unless_asked(dataset):
