@@ -10,6 +10,10 @@ moderate / hard from the 2D box height, occlusion and truncation; camera labels)
 ``"distance"`` (distance bands from the LiDAR plus ``overall``; ``label_velo``, which has no 2D
 box). Default: ``"kitti"`` for 2D, ``"distance"`` for BEV and 3D.
 
+LiDAR points on the object (``num_points``, from ``meta``) give a *recall* breakdown: the share of
+counted objects in each points bin found at the operating threshold (``overall`` band). There is
+no AP per points bin: a false positive has no point count to put it in a bin.
+
 Classes (:mod:`roadside.evaluate.classes`): the paper's single class ``vehicle`` by default,
 Car / Van / Truck / Bus with ``EvalConfig.per_type``; with several classes the headline numbers
 are means over the classes that have ground truth (mAP).
