@@ -1,12 +1,13 @@
 # Sized for a 2-core CPU machine: make reproduce runs the whole study in about 3 hours.
 name: cpu
 dataset:
+  frames: 1200            # 12 scenarios x 100 frames: 800 train, 200 val, 200 test
   num_scenarios: 12
   val_scenarios: 2
   test_scenarios: 2
+  record_every_steps: 20  # one frame per simulated second
 # PointPillars: both variants (paper, roadside360) train under this one budget. About 0.3 s per frame
-# and pass (batch 4, bf16 autocast, 2 cores, roadside360): 12 epochs x 1000 frames is about an hour.
+# and pass (batch 4, bf16 autocast, 2 cores, roadside360): 15 epochs x 800 train frames is about an hour.
 pillars:
   train:
-    epochs: 12
-    max_train_frames: 1000
+    epochs: 15

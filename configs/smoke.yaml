@@ -3,11 +3,12 @@ name: smoke
 traffic:
   arm_length_m: 120
 dataset:
+  frames: 18
   num_scenarios: 3
   val_scenarios: 1
   test_scenarios: 1
   warmup_s: 40
-  record_every_steps: 10
+  record_every_steps: 20
 # PointPillars: a couple of steps on a few frames, to exercise the path end to end (not a result).
 pillars:
   train:

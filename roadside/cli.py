@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -10,7 +11,50 @@ from pathlib import Path
 def _notebooks(args: argparse.Namespace) -> int:
     from roadside.notebooks import run_notebooks
 
-    run_notebooks(args.profile, args.out, only=args.only)
+    run_notebooks(args.profile, args.out, results_dir=args.results, only=args.only)
+    return 0
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    from roadside.config import load_profile
+    from roadside.kitti.export import simulate
+
+    manifest = simulate(load_profile(args.profile), args.out, frames=args.frames, seed=args.seed, workers=args.workers)
+    print(f"wrote {manifest}")
+    return 0
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    from roadside.config import ConfigError, load_profile
+    from roadside.evaluate.config import EvalConfig
+    from roadside.evaluate.evaluator import evaluate_dataset
+    from roadside.evaluate.report import format_table, plot_pr_curves, write_json
+    from roadside.kitti.errors import KittiFormatError
+
+    if args.kind == "2d" and args.camera is None:
+        print("error: --kind 2d needs --camera K (label_velo has no image boxes)", file=sys.stderr)
+        return 2
+    try:
+        config = load_profile(args.profile).evaluate if args.profile else EvalConfig()
+        changes = {}
+        if args.score_threshold is not None:
+            changes["operating_threshold"] = args.score_threshold
+        if args.per_type:
+            changes["per_type"] = True
+        config = dataclasses.replace(config, **changes)
+        ev = evaluate_dataset(args.gt, args.pred, args.split, args.kind, args.camera, config=config,
+                              missing="empty" if args.missing_as_empty else "error", progress=True)
+    except (KittiFormatError, ConfigError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    print(format_table(ev))
+    write_json(ev, args.out)
+    print(f"wrote {args.out}")
+    if args.plot:
+        plot_pr_curves(ev, args.plot)
+        print(f"wrote {args.plot}")
     return 0
 
 
@@ -62,11 +106,40 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m roadside", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
 
+    sim = sub.add_parser("simulate", help="simulate the intersection and write a KITTI dataset")
+    sim.add_argument("--out", required=True, help="dataset folder (created; resumes a run it started)")
+    sim.add_argument("--frames", type=int, required=True, help="frames in all, spread over the profile's scenarios")
+    sim.add_argument("--seed", type=int, default=0, help="dataset seed (same seed, same bytes)")
+    sim.add_argument("--profile", default="cpu", help="profile name (configs/NAME.yaml) or YAML path")
+    sim.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
+                     help="scenario processes side by side")
+    sim.set_defaults(func=_simulate)
+
     nb = sub.add_parser("notebooks", help="run the numbered notebooks with papermill")
     nb.add_argument("--profile", default="cpu", help="profile name (configs/NAME.yaml) or YAML path")
     nb.add_argument("--out", required=True, help="folder for the executed notebooks")
+    nb.add_argument("--results", default="", help="folder for tables/figures/metrics (default build/results-PROFILE)")
     nb.add_argument("--only", nargs="*", help="run only notebooks whose names start with these prefixes")
     nb.set_defaults(func=_notebooks)
+
+    ev = sub.add_parser(
+        "evaluate", help="KITTI-protocol AP (R40, R11), recall and COCO AP of a prediction folder",
+        description="Score PRED/label_K/ID.txt (2d, camera K) or PRED/label_velo/ID.txt (bev/3d over 360 "
+                    "degrees; with --camera K, bev/3d of label_K with KITTI difficulty) against a dataset "
+                    "split. Prediction files have 16 KITTI columns, the last the score.")
+    ev.add_argument("--gt", required=True, help="dataset folder (manifest.json, ImageSets/, training/)")
+    ev.add_argument("--pred", required=True, help="prediction folder holding label_K/ or label_velo/")
+    ev.add_argument("--split", required=True, choices=["train", "val", "test"])
+    ev.add_argument("--kind", required=True, choices=["2d", "bev", "3d"])
+    ev.add_argument("--camera", type=int, default=None, help="camera K (required for 2d)")
+    ev.add_argument("--out", required=True, help="JSON file to write")
+    ev.add_argument("--plot", default=None, help="also write precision-recall curves to this PNG")
+    ev.add_argument("--profile", default=None, help="take the evaluate: section of this profile (default: defaults)")
+    ev.add_argument("--score-threshold", type=float, default=None, help="operating point score threshold")
+    ev.add_argument("--per-type", action="store_true", help="score Car/Van/Truck/Bus separately")
+    ev.add_argument("--missing-as-empty", action="store_true",
+                    help="score a frame without a prediction file as no detections (default: error)")
+    ev.set_defaults(func=_evaluate)
 
     from roadside.pillars.config import VARIANTS
 
@@ -96,8 +169,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from roadside.config import ConfigError
+    from roadside.kitti.errors import KittiFormatError
+    from roadside.kitti.export import ExportError
+
     args = build_parser().parse_args(argv)
-    return args.func(args)
+    try:
+        return args.func(args)
+    except (ConfigError, ExportError, KittiFormatError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

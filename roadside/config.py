@@ -23,6 +23,7 @@ from typing import Any
 
 import yaml
 
+from roadside.evaluate.config import EvalConfig
 from roadside.paths import CONFIGS_DIR
 
 
@@ -208,6 +209,9 @@ class VehicleMix:
 class DatasetConfig:
     """How a dataset is recorded: scenarios (one seed and one libsumo process each), warm-up, sampling.
 
+    ``frames`` and ``seed`` are the profile's dataset (``python -m roadside simulate`` may override them);
+    the frames are spread evenly over ``num_scenarios`` scenarios.
+
     Each scenario draws its demand (vehicles per hour per arm, uniform in ``demand_veh_h_range``),
     its vehicle mix (``mix`` jittered by ``mix_jitter``) and its signal timing (green per phase,
     uniform in ``green_s_range``) from its own seed. Frames are recorded every ``record_every_steps``
@@ -216,6 +220,8 @@ class DatasetConfig:
     no two neighbouring frames ever fall in different splits.
     """
 
+    frames: int = 2000
+    seed: int = 0
     num_scenarios: int = 12
     val_scenarios: int = 2
     test_scenarios: int = 2
@@ -227,6 +233,8 @@ class DatasetConfig:
     mix_jitter: float = 0.5
 
     def __post_init__(self) -> None:
+        _check(1 <= self.frames <= 10_000_000, "frames", f"must be in [1, 10000000], got {self.frames}")
+        _check(self.seed >= 0, "seed", f"must be >= 0, got {self.seed}")
         _check(1 <= self.num_scenarios <= 10_000, "num_scenarios",
                f"must be in [1, 10000], got {self.num_scenarios}")
         _check(self.val_scenarios >= 0 and self.test_scenarios >= 0, "val_scenarios/test_scenarios",
@@ -253,6 +261,32 @@ class DatasetConfig:
         return "train"
 
 
+@dataclass(frozen=True)
+class LabelConfig:
+    """How ground truth is cut from the simulation.
+
+    An object is in ``label_K`` when some part of its 2D box is inside image K, at least
+    ``min_box_px`` wide and high, and at least ``min_visible_fraction`` of its camera-facing
+    surface passes the depth test against the rendered depth map. KITTI's occlusion level is
+    0 for a visible fraction >= ``occlusion_fractions[0]``, 1 for >= ``occlusion_fractions[1]``,
+    else 2. ``label_velo`` holds every vehicle whose centre lies within the LiDAR range.
+    """
+
+    min_visible_fraction: float = 0.05
+    min_box_px: float = 2.0
+    occlusion_fractions: tuple[float, float] = (0.8, 0.4)
+    surface_samples: int = 400
+
+    def __post_init__(self) -> None:
+        _check(0 <= self.min_visible_fraction < 1, "min_visible_fraction",
+               f"must be in [0, 1), got {self.min_visible_fraction}")
+        _check(0 <= self.min_box_px <= 100, "min_box_px", f"must be in [0, 100], got {self.min_box_px}")
+        hi, lo = self.occlusion_fractions
+        _check(0 < lo < hi <= 1, "occlusion_fractions", f"need 0 < second < first <= 1, got {hi}, {lo}")
+        _check(20 <= self.surface_samples <= 100_000, "surface_samples",
+               f"must be in [20, 100000], got {self.surface_samples}")
+
+
 # --------------------------------------------------------------------------- profile
 
 from roadside.pillars.config import PillarsConfig  # noqa: E402  (its checks raise the ConfigError above)
@@ -266,6 +300,8 @@ class Profile:
     rig: RigConfig = field(default_factory=RigConfig)
     traffic: TrafficConfig = field(default_factory=TrafficConfig)
     dataset: DatasetConfig = field(default_factory=DatasetConfig)
+    labels: LabelConfig = field(default_factory=LabelConfig)
+    evaluate: EvalConfig = field(default_factory=EvalConfig)
     pillars: PillarsConfig = field(default_factory=PillarsConfig)
 
 
@@ -332,9 +368,24 @@ def to_dict(obj: Any) -> Any:
     """A config as plain data (for manifests and tables): dataclasses to dicts, tuples to lists."""
     if dataclasses.is_dataclass(obj):
         return {f.name: to_dict(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
-    if isinstance(obj, tuple):
+    if isinstance(obj, (tuple, list)):
         return [to_dict(v) for v in obj]
+    if isinstance(obj, dict):
+        return {k: to_dict(v) for k, v in obj.items()}
     return obj
+
+
+def fingerprint(obj: Any, length: int = 10) -> str:
+    """A short stable hash of a config (or any plain data): same values, same hash, across runs and machines.
+
+    >>> fingerprint(LidarConfig()) == fingerprint(LidarConfig())
+    True
+    """
+    import hashlib
+    import json
+
+    text = json.dumps(to_dict(obj), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:length]
 
 
 def profile_path(name_or_path: str | Path) -> Path:

@@ -48,7 +48,7 @@ def write_synthetic_kitti(root: Path, splits: dict[str, int], seed: int = 0, veh
             write_meta(train / "meta" / f"{fid}.json", FrameMeta(
                 frame_id=fid, scenario=0, time_s=float(frame), track_id=np.array([f"v{i}" for i in range(len(boxes))]),
                 vtype=types, num_lidar_points=returns, distance_m=np.hypot(boxes[:, 0], boxes[:, 1]),
-                camera_rows=(), camera_visible=()))
+                camera_track_id=(), camera_rows=(), camera_visible=()))
             ids.append(fid)
             frame += 1
         write_text_atomic(root / "ImageSets" / f"{split}.txt", "".join(i + "\n" for i in ids))
