@@ -98,7 +98,7 @@ def _predict3d(args: argparse.Namespace) -> int:
     detector = PillarsDetector.from_checkpoint(model, infer, device=args.device)
     out = Path(args.out) if args.out else model.parent / f"pred_{args.split}"
     files = predict_split(detector, args.data, args.split, out, progress=not args.no_progress, resume=args.resume)
-    print(f"predict3d: {len(files)} prediction files (label_velo form, 16 columns) -> {out}")
+    print(f"predict3d: {len(files)} prediction files (16 columns) -> {out / 'label_velo'}")
     return 0
 
 
@@ -158,7 +158,7 @@ def build_parser() -> argparse.ArgumentParser:
     p3.add_argument("--model", required=True, help="model.pt of a train3d run")
     p3.add_argument("--data", required=True, help="dataset folder")
     p3.add_argument("--split", default="test", choices=("train", "val", "test"))
-    p3.add_argument("--out", help="output folder (default: <run>/pred_<split>)")
+    p3.add_argument("--out", help="prediction folder, files go to OUT/label_velo/ (default: <run>/pred_<split>)")
     p3.add_argument("--profile", default="cpu", help="profile whose pillars.infer settings to use")
     p3.add_argument("--device", default="cpu")
     p3.add_argument("--threads", type=int, default=0)

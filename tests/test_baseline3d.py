@@ -3,7 +3,7 @@ import math
 import numpy as np
 
 from roadside.baseline3d import Baseline3dConfig, detect, fit_rectangle, fit_road_plane
-from roadside.pillars.ops import _intersection_area_pairs
+from roadside.evaluate.iou import iou_bev
 from roadside.pillars.synthetic import corner_buildings, raycast_sweep
 
 
@@ -31,8 +31,7 @@ def test_rectangle_fit_of_an_l_shape():
 
 
 def _iou(a, b):
-    inter = _intersection_area_pairs(a[None], b[None])[0]
-    return inter / (a[3] * a[4] + b[3] * b[4] - inter)
+    return float(iou_bev(a[None], b[None])[0, 0])
 
 
 def test_detects_separated_vehicles_and_not_buildings():

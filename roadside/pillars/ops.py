@@ -2,7 +2,7 @@
 
 Pure numpy / torch, no compiled extension: :func:`build_pillars` runs in the data loader (numpy),
 :func:`pillar_features` and :func:`scatter_to_bev` inside the network (torch, any device), and
-:func:`nms_bev` after it (numpy, CPU).
+:func:`nms_bev` after it (numpy, CPU, with the evaluator's exact rotated IoU).
 
 A pillar is a ``voxel_size[0] x voxel_size[1]`` column of the grid spanning the whole z range of
 ``point_cloud_range``; pillar ``(iy, ix)`` covers ``x in [x_min + ix dx, x_min + (ix + 1) dx)`` and
@@ -15,6 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
+
+from roadside.evaluate.iou import iou_bev_pairs
 
 #: Names of the 9 per-point features of :func:`pillar_features` (Lang et al. 2019, Sec. 2.1).
 FEATURE_NAMES = ("x", "y", "z", "r", "x_c", "y_c", "z_c", "x_p", "y_p")
@@ -183,70 +185,12 @@ def scatter_to_bev(features: torch.Tensor, coords: torch.Tensor, batch_size: int
 # --------------------------------------------------------------------------- rotated NMS in BEV
 
 
-def bev_corners(boxes: np.ndarray) -> np.ndarray:
-    """``(M, 4, 2)`` BEV corners (counter-clockwise) of ``(M, 7)`` boxes ``(x, y, z, l, w, h, yaw)``, metres."""
-    b = np.asarray(boxes, dtype=np.float64).reshape(-1, 7)
-    signs = np.array([[0.5, 0.5], [-0.5, 0.5], [-0.5, -0.5], [0.5, -0.5]])
-    local = signs[None] * b[:, None, 3:5]
-    c, s = np.cos(b[:, 6])[:, None], np.sin(b[:, 6])[:, None]
-    x = local[..., 0] * c - local[..., 1] * s + b[:, None, 0]
-    y = local[..., 0] * s + local[..., 1] * c + b[:, None, 1]
-    return np.stack([x, y], axis=-1)
-
-
-def _inside(points: np.ndarray, boxes: np.ndarray, eps: float = 1e-9) -> np.ndarray:
-    """``(K, Q)`` bool: points ``(K, Q, 2)`` inside the BEV rectangles of boxes ``(K, 7)``."""
-    d = points - boxes[:, None, 0:2]
-    c, s = np.cos(boxes[:, 6])[:, None], np.sin(boxes[:, 6])[:, None]
-    u = d[..., 0] * c + d[..., 1] * s
-    v = -d[..., 0] * s + d[..., 1] * c
-    return (np.abs(u) <= boxes[:, None, 3] / 2 + eps) & (np.abs(v) <= boxes[:, None, 4] / 2 + eps)
-
-
-def _intersection_area_pairs(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``(K,)`` BEV intersection areas (m^2) of box pairs ``a[k]``, ``b[k]``, both ``(K, 7)``.
-
-    The intersection of two convex quads is the convex hull of the corners of each inside the other
-    and the crossings of their edges; its vertices, sorted by angle about their mean, give the area
-    by the shoelace formula. NMS only needs pairs whose circumscribed circles meet.
-    """
-    k = a.shape[0]
-    if k == 0:
-        return np.zeros(0)
-    ca, cb = bev_corners(a), bev_corners(b)  # (K, 4, 2)
-    in_a = _inside(cb, a)  # corners of b inside a
-    in_b = _inside(ca, b)
-    p1, p2 = ca[:, :, None, :], np.roll(ca, -1, axis=1)[:, :, None, :]  # edges of a (K, 4, 1, 2)
-    q1, q2 = cb[:, None, :, :], np.roll(cb, -1, axis=1)[:, None, :, :]  # edges of b (K, 1, 4, 2)
-    r, s = p2 - p1, q2 - q1
-    denom = r[..., 0] * s[..., 1] - r[..., 1] * s[..., 0]  # (K, 4, 4)
-    qp = q1 - p1
-    safe = np.where(np.abs(denom) < 1e-12, 1.0, denom)
-    t = (qp[..., 0] * s[..., 1] - qp[..., 1] * s[..., 0]) / safe
-    u = (qp[..., 0] * r[..., 1] - qp[..., 1] * r[..., 0]) / safe
-    hit = (np.abs(denom) >= 1e-12) & (t >= 0) & (t <= 1) & (u >= 0) & (u <= 1)
-    cross = (p1 + t[..., None] * r).reshape(k, 16, 2)
-    pts = np.concatenate([ca, cb, cross], axis=1)  # (K, 24, 2)
-    valid = np.concatenate([in_b, in_a, hit.reshape(k, 16)], axis=1)
-    count = valid.sum(1)
-    centre = (pts * valid[..., None]).sum(1) / np.maximum(count, 1)[:, None]
-    ang = np.arctan2(pts[..., 1] - centre[:, None, 1], pts[..., 0] - centre[:, None, 0])
-    ang = np.where(valid, ang, np.inf)
-    order = np.argsort(ang, axis=1)
-    pts = np.take_along_axis(pts, order[..., None], axis=1)
-    valid = np.take_along_axis(valid, order, axis=1)
-    pts = np.where(valid[..., None], pts, pts[:, :1])  # pad with the first vertex: zero-area edges
-    nxt = np.roll(pts, -1, axis=1)
-    area = 0.5 * np.abs((pts[..., 0] * nxt[..., 1] - pts[..., 1] * nxt[..., 0]).sum(1))
-    return np.where(count >= 3, area, 0.0)
-
-
 def nms_bev(boxes: np.ndarray, scores: np.ndarray, iou_threshold: float, max_keep: int | None = None) -> np.ndarray:
     """Greedy non-maximum suppression by exact rotated BEV IoU, on the CPU.
 
     Boxes are taken best score first; a box is dropped when its BEV IoU with a kept box exceeds
-    ``iou_threshold``. Exact intersection areas are computed only for pairs whose circumscribed
-    circles overlap (all others have IoU 0).
+    ``iou_threshold``. The IoU is the evaluator's exact one (:func:`roadside.evaluate.iou.iou_bev_pairs`),
+    asked only for the pairs whose circumscribed circles overlap (all others have IoU 0).
 
     Args:
         boxes: ``(M, 7)`` ``(x, y, z, l, w, h, yaw)``, metres and radians, lidar frame.
@@ -271,10 +215,7 @@ def nms_bev(boxes: np.ndarray, scores: np.ndarray, iou_threshold: float, max_kee
     radius = 0.5 * np.hypot(b[:, 3], b[:, 4])
     d = np.hypot(b[:, None, 0] - b[None, :, 0], b[:, None, 1] - b[None, :, 1])
     i, j = np.nonzero(np.triu(d < radius[:, None] + radius[None, :], k=1))
-    inter = _intersection_area_pairs(b[i], b[j])
-    area = b[:, 3] * b[:, 4]
-    iou = inter / np.maximum(area[i] + area[j] - inter, 1e-12)
-    over = iou > iou_threshold
+    over = iou_bev_pairs(b, b, i, j) > iou_threshold
     i, j = i[over], j[over]
     # adjacency: for each box, the lower-ranked boxes it suppresses
     starts = np.searchsorted(i, np.arange(m + 1))

@@ -100,13 +100,14 @@ class PillarsDetector:
 
 def predict_split(detector: PillarsDetector, data_root: str | Path, split: str, out_dir: str | Path,
                   progress: bool = True, resume: bool = False) -> list[Path]:
-    """Write ``out_dir/ID.txt`` prediction files for every frame of a split (``label_velo`` form).
+    """Write ``out_dir/label_velo/ID.txt`` prediction files for every frame of a split.
 
+    ``out_dir`` is then a prediction folder for ``python -m roadside evaluate --pred out_dir --kind 3d``.
     With ``resume``, frames whose file exists are skipped (files are written atomically, so an
     existing file is complete). Returns the files of the split.
     """
     dataset = KittiDataset(data_root)
-    out_dir = Path(out_dir)
+    out_dir = Path(out_dir) / "label_velo"
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = []
     for frame_id in tqdm(dataset.frame_ids(split), desc=f"predict3d {split}", disable=not progress):

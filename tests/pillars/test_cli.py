@@ -1,3 +1,5 @@
+import json
+
 from roadside.cli import main
 from roadside.kitti.labels import read_labels
 
@@ -21,7 +23,13 @@ def test_train3d_then_predict3d(synthetic_kitti, tmp_path, capsys):
     out = tmp_path / "pred"
     assert main(["predict3d", "--model", str(run / "model.pt"), "--data", str(synthetic_kitti), "--split", "test",
                  "--out", str(out), "--profile", str(profile), "--no-progress"]) == 0
-    files = sorted(out.glob("*.txt"))
+    files = sorted((out / "label_velo").glob("*.txt"))
     assert [f.stem for f in files] == ["000005"]
     labels = read_labels(files[0], with_score=True)
     assert len(labels) > 0  # score threshold 0: the untrained net still returns its top boxes
+    # the folder is what the evaluator reads
+    report = tmp_path / "ap.json"
+    assert main(["evaluate", "--gt", str(synthetic_kitti), "--pred", str(out), "--split", "test", "--kind", "3d",
+                 "--out", str(report)]) == 0
+    figures = json.loads(report.read_text())
+    assert "ap_r40" in figures and "recall" in figures

@@ -3,9 +3,7 @@ import pytest
 import torch
 from shapely.geometry import Polygon
 
-from roadside.pillars.ops import (
-    _intersection_area_pairs, bev_corners, build_pillars, nms_bev, pillar_features, pillar_statistics, scatter_to_bev,
-)
+from roadside.pillars.ops import build_pillars, nms_bev, pillar_features, pillar_statistics, scatter_to_bev
 
 RANGE = (-4.0, -4.0, -3.5, 4.0, 4.0, 1.0)
 VOXEL = (0.5, 0.5, 4.5)
@@ -88,18 +86,10 @@ def _random_boxes(rng, n, spread=6.0):
 
 
 def _shapely(box):
-    return Polygon(bev_corners(box[None])[0])
-
-
-def test_intersection_area_matches_shapely():
-    rng = np.random.default_rng(3)
-    a, b = _random_boxes(rng, 2000, 2.0), _random_boxes(rng, 2000, 2.0)
-    b[:50] = a[:50]  # identical boxes
-    b[50:100, :2] = a[50:100, :2]
-    b[50:100, 6] = a[50:100, 6] + np.pi / 2  # crossed
-    got = _intersection_area_pairs(a, b)
-    ref = np.array([_shapely(x).intersection(_shapely(y)).area for x, y in zip(a, b)])
-    np.testing.assert_allclose(got, ref, atol=1e-7)
+    x, y, _, l, w, _, yaw = box
+    c, s = np.cos(yaw), np.sin(yaw)
+    return Polygon([(x + c * u - s * v, y + s * u + c * v) for u, v in
+                    ((l / 2, w / 2), (-l / 2, w / 2), (-l / 2, -w / 2), (l / 2, -w / 2))])
 
 
 def _brute_nms(boxes, scores, thr):

@@ -7,7 +7,7 @@ import torch
 from roadside.kitti.dataset import KittiDataset
 from roadside.kitti.labels import read_labels
 from roadside.pillars.data import frame_boxes
-from roadside.pillars.ops import _intersection_area_pairs
+from roadside.evaluate.iou import iou_bev
 from roadside.detections3d import EQ10_COLUMNS
 from roadside.pillars.predict import PillarsDetector, predict_split
 from roadside.pillars.train import LOSS_COLUMNS, load_torch, train
@@ -66,13 +66,7 @@ def test_checkpoints_load_with_weights_only(synthetic_kitti, tmp_path, monkeypat
 
 
 def _best_iou(gt, boxes):
-    if len(boxes) == 0:
-        return np.zeros(len(gt))
-    out = []
-    for g in gt:
-        inter = _intersection_area_pairs(np.repeat(g[None], len(boxes), 0), boxes)
-        out.append((inter / (g[3] * g[4] + boxes[:, 3] * boxes[:, 4] - inter)).max())
-    return np.array(out)
+    return iou_bev(gt, boxes).max(1) if len(boxes) else np.zeros(len(gt))
 
 
 @pytest.mark.slow
