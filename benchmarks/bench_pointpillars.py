@@ -11,7 +11,9 @@ vehicle sizes (then few anchors pass the score threshold and post-processing is 
 Modes: ``fp32`` (eager, BatchNorm folded), ``bf16`` (the default inference path: backbone and head in
 bfloat16, channels-last), ``onnx`` (the float32 network in ONNX Runtime), ``compile`` (bf16 with
 ``torch.compile`` on backbone and head). The last line is a JSON object: ``fps`` and ``stages_ms``
-(``pillars``, ``network``, ``postprocess``, medians) of the default ``bf16`` path, and every mode under ``modes``.
+(``pillars``, ``network``, ``postprocess``, medians) of the default ``bf16`` path, and every mode under ``modes``
+with ``fps_best`` / ``stages_ms_best`` of its fastest sweep (on a shared machine the median carries other
+jobs' load; ``load_avg_1min`` says how much there was).
 """
 
 from __future__ import annotations
@@ -111,8 +113,13 @@ def _time_mode(det: PillarsDetector, sweeps, warmup: int, network=None) -> dict:
             counts.append((len(pts), len(pillars), len(found)))
     s = 1e3 * np.asarray(stages)
     total = s.sum(1)
+    names = ("pillars", "network", "postprocess")
+    best = int(np.argmin(total))
     return {"fps": round(1e3 / float(np.median(total)), 2), "total_ms": round(float(np.median(total)), 2),
-            "stages_ms": {k: round(float(np.median(s[:, j])), 2) for j, k in enumerate(("pillars", "network", "postprocess"))},
+            "stages_ms": {k: round(float(np.median(s[:, j])), 2) for j, k in enumerate(names)},
+            # the fastest sweep: what the code does when no other job shares the cores
+            "fps_best": round(1e3 / float(total[best]), 2),
+            "stages_ms_best": {k: round(float(s[best, j]), 2) for j, k in enumerate(names)},
             "points_per_sweep": float(np.mean([c[0] for c in counts])),
             "pillars_per_sweep": float(np.mean([c[1] for c in counts])),
             "detections_per_sweep": float(np.mean([c[2] for c in counts]))}
