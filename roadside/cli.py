@@ -86,17 +86,27 @@ def _train3d(args: argparse.Namespace) -> int:
 
 
 def _predict3d(args: argparse.Namespace) -> int:
+    import functools
+
     import torch
 
     from roadside.config import load_profile
-    from roadside.pillars.predict import PillarsDetector, predict_split
+    from roadside.detections3d import predict_split
 
     if args.threads:
         torch.set_num_threads(args.threads)
-    infer = load_profile(args.profile).pillars.infer
-    model = Path(args.model)
-    detector = PillarsDetector.from_checkpoint(model, infer, device=args.device)
-    out = Path(args.out) if args.out else model.parent / f"pred_{args.split}"
+    profile = load_profile(args.profile)
+    if args.baseline:
+        from roadside.baseline3d import Baseline3dConfig, detect
+
+        detector = functools.partial(detect, config=Baseline3dConfig(road_z=-profile.rig.height_m))
+        out = Path(args.out) if args.out else _pillars_run_dir(args.profile, "baseline3d") / f"pred_{args.split}"
+    else:
+        from roadside.pillars.predict import PillarsDetector
+
+        model = Path(args.model)
+        detector = PillarsDetector.from_checkpoint(model, profile.pillars.infer, device=args.device)
+        out = Path(args.out) if args.out else model.parent / f"pred_{args.split}"
     files = predict_split(detector, args.data, args.split, out, progress=not args.no_progress, resume=args.resume)
     print(f"predict3d: {len(files)} prediction files (16 columns) -> {out / 'label_velo'}")
     return 0
@@ -154,12 +164,14 @@ def build_parser() -> argparse.ArgumentParser:
     t3.add_argument("--no-progress", action="store_true", help="no progress bar")
     t3.set_defaults(func=_train3d)
 
-    p3 = sub.add_parser("predict3d", help="write PointPillars KITTI prediction files for a split")
-    p3.add_argument("--model", required=True, help="model.pt of a train3d run")
+    p3 = sub.add_parser("predict3d", help="write 3D KITTI prediction files for a split (PointPillars or the baseline)")
+    which = p3.add_mutually_exclusive_group(required=True)
+    which.add_argument("--model", help="model.pt of a train3d run")
+    which.add_argument("--baseline", action="store_true", help="the classical detector (roadside.baseline3d)")
     p3.add_argument("--data", required=True, help="dataset folder")
     p3.add_argument("--split", default="test", choices=("train", "val", "test"))
     p3.add_argument("--out", help="prediction folder, files go to OUT/label_velo/ (default: <run>/pred_<split>)")
-    p3.add_argument("--profile", default="cpu", help="profile whose pillars.infer settings to use")
+    p3.add_argument("--profile", default="cpu", help="profile whose pillars.infer settings (and rig height) to use")
     p3.add_argument("--device", default="cpu")
     p3.add_argument("--threads", type=int, default=0)
     p3.add_argument("--resume", action="store_true", help="skip frames whose file exists")

@@ -10,12 +10,15 @@ score) in the ``label_velo`` form: all 360 degrees, 2D box zeros, for the evalua
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from tqdm.auto import tqdm
 
 from roadside.geometry import lidar_boxes_to_kitti, observation_angle
+from roadside.kitti.dataset import KittiDataset
 from roadside.kitti.labels import KittiLabels, write_labels
 
 #: Column names of :meth:`Detections3D.eq10` (the paper's Eq. (10)).
@@ -63,3 +66,26 @@ class Detections3D:
 def write_predictions(path: str | Path, detections: Detections3D, tr_velo_to_cam: np.ndarray) -> None:
     """Write one frame's detections as a KITTI prediction file (15 columns + score), atomically."""
     write_labels(path, detections.to_labels(tr_velo_to_cam))
+
+
+def predict_split(detect: Callable[[np.ndarray], Detections3D], data_root: str | Path, split: str,
+                  out_dir: str | Path, progress: bool = True, resume: bool = False) -> list[Path]:
+    """Run ``detect`` on every sweep of a split and write ``out_dir/label_velo/ID.txt`` prediction files.
+
+    ``detect`` maps an ``(N, 4)`` sweep (lidar frame) to :class:`Detections3D` (a
+    ``roadside.pillars.predict.PillarsDetector``, or ``functools.partial(roadside.baseline3d.detect,
+    config=...)``). ``out_dir`` is then a prediction folder for ``python -m roadside evaluate --pred
+    out_dir --kind 3d``. With ``resume``, frames whose file exists are skipped (files are written
+    atomically, so an existing file is complete). Returns the files of the split, in split order.
+    """
+    dataset = KittiDataset(data_root)
+    folder = Path(out_dir) / "label_velo"
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for frame_id in tqdm(dataset.frame_ids(split), desc=f"predict3d {split}", disable=not progress):
+        path = folder / f"{frame_id}.txt"
+        paths.append(path)
+        if resume and path.is_file():
+            continue
+        write_predictions(path, detect(dataset.points(frame_id)), dataset.calib(frame_id).Tr_velo_to_cam)
+    return paths

@@ -1,5 +1,5 @@
 """PointPillars inference: point cloud in, :class:`~roadside.detections3d.Detections3D` out (Eq. (10) rows
-through ``.eq10()``), and KITTI prediction files in the ``label_velo`` form for a whole split.
+through ``.eq10()``); ``roadside.detections3d.predict_split`` writes a split's KITTI prediction files.
 
 Boxes are ``(x, y, z, l, w, h, yaw)`` in the lidar frame; Eq. (10)'s ``[x, y, z, w, l, h, theta, c, s]``
 order is made only by ``Detections3D.eq10`` (see ``roadside.detections3d``).
@@ -12,10 +12,8 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from tqdm.auto import tqdm
 
-from roadside.detections3d import Detections3D, write_predictions
-from roadside.kitti.dataset import KittiDataset
+from roadside.detections3d import Detections3D
 from roadside.pillars.anchors import AnchorSet, anchor_grid
 from roadside.pillars.coder import apply_direction, decode_boxes
 from roadside.pillars.config import InferConfig, PillarsVariant, variant_from_dict
@@ -96,24 +94,3 @@ class PillarsDetector:
     def eq10(self, points: np.ndarray) -> np.ndarray:
         """``(M, 9)`` Eq. (10) rows ``[x, y, z, w, l, h, theta, c, s]`` for one sweep."""
         return self(points).eq10()
-
-
-def predict_split(detector: PillarsDetector, data_root: str | Path, split: str, out_dir: str | Path,
-                  progress: bool = True, resume: bool = False) -> list[Path]:
-    """Write ``out_dir/label_velo/ID.txt`` prediction files for every frame of a split.
-
-    ``out_dir`` is then a prediction folder for ``python -m roadside evaluate --pred out_dir --kind 3d``.
-    With ``resume``, frames whose file exists are skipped (files are written atomically, so an
-    existing file is complete). Returns the files of the split.
-    """
-    dataset = KittiDataset(data_root)
-    out_dir = Path(out_dir) / "label_velo"
-    out_dir.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for frame_id in tqdm(dataset.frame_ids(split), desc=f"predict3d {split}", disable=not progress):
-        path = out_dir / f"{frame_id}.txt"
-        paths.append(path)
-        if resume and path.is_file():
-            continue
-        write_predictions(path, detector(dataset.points(frame_id)), dataset.calib(frame_id).Tr_velo_to_cam)
-    return paths

@@ -33,3 +33,11 @@ def test_train3d_then_predict3d(synthetic_kitti, tmp_path, capsys):
                  "--out", str(report)]) == 0
     figures = json.loads(report.read_text())
     assert "ap_r40" in figures and "recall" in figures
+
+
+def test_predict3d_baseline(synthetic_kitti, tmp_path):
+    out = tmp_path / "base"
+    assert main(["predict3d", "--baseline", "--data", str(synthetic_kitti), "--split", "val", "--out", str(out),
+                 "--no-progress"]) == 0
+    labels = read_labels(out / "label_velo" / "000004.txt", with_score=True)
+    assert len(labels) > 0 and set(labels.type) <= {"Car", "Van", "Truck", "Bus"}

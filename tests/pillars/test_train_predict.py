@@ -4,12 +4,12 @@ import numpy as np
 import pytest
 import torch
 
+from roadside.detections3d import EQ10_COLUMNS, predict_split
+from roadside.evaluate.iou import iou_bev
 from roadside.kitti.dataset import KittiDataset
 from roadside.kitti.labels import read_labels
 from roadside.pillars.data import frame_boxes
-from roadside.evaluate.iou import iou_bev
-from roadside.detections3d import EQ10_COLUMNS
-from roadside.pillars.predict import PillarsDetector, predict_split
+from roadside.pillars.predict import PillarsDetector
 from roadside.pillars.train import LOSS_COLUMNS, load_torch, train
 
 from .conftest import small_profile, write_synthetic_kitti
