@@ -199,11 +199,8 @@ def main() -> None:
         results["onnx"] = {**_time_mode(det, sweeps, args.warmup, net), "export_s": round(time.perf_counter() - t0, 1)}
         print("onnx", json.dumps(results["onnx"]), flush=True)
     if args.compile:
-        det = _detector(args, infer)
         t0 = time.perf_counter()
-        det.model.backbone = torch.compile(det.model.backbone, dynamic=False)
-        det.model.head = torch.compile(det.model.head, dynamic=False)
-        det(sweeps[0])
+        det = _detector(args, dataclasses.replace(infer, compile=True))  # compiles and warms up
         compile_s = time.perf_counter() - t0
         results["compile"] = {**_time_mode(det, sweeps, args.warmup), "compile_s": round(compile_s, 1)}
         print("compile", json.dumps(results["compile"]), flush=True)

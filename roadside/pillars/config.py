@@ -295,6 +295,9 @@ class InferConfig:
     The ``pre_nms_top_k`` highest-scoring anchors above ``score_threshold`` are decoded, suppressed
     at rotated BEV IoU > ``nms_iou`` and the best ``max_detections`` kept. ``bf16`` and
     ``channels_last`` select the CPU fast path (see ``benchmarks/bench_pointpillars.py``).
+    ``compile`` runs backbone and head through ``torch.compile`` (inductor; needs a C++ compiler,
+    costs ~40 s on the first start and seconds from its cache after): off by default, it falls back
+    to eager with a warning when compilation fails.
     """
 
     score_threshold: float = 0.1
@@ -303,6 +306,7 @@ class InferConfig:
     max_detections: int = 100
     bf16: bool = True
     channels_last: bool = True
+    compile: bool = False
 
     def __post_init__(self) -> None:
         _check(0 <= self.score_threshold < 1, "score_threshold", "must be in [0, 1)")

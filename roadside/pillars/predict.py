@@ -8,6 +8,7 @@ order is made only by ``Detections3D.eq10`` (see ``roadside.detections3d``).
 from __future__ import annotations
 
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -35,10 +36,28 @@ class PillarsDetector:
         self.variant, self.anchors, self.infer = variant, anchors, infer
         self.model = prepare_for_inference(model.to(self.device), bf16=infer.bf16,
                                            channels_last=infer.channels_last and self.device.type == "cpu")
+        if infer.compile:
+            self._compile()
         grid = anchor_grid(anchors, variant)
         self.anchor_boxes = torch.from_numpy(grid.flat).to(self.device)
         self.anchor_types = np.asarray(grid.types)
         self.last_stage_ms: dict[str, float] = {}
+
+    def _compile(self) -> None:
+        """``torch.compile`` backbone and head for the one input they ever see; eager again if that fails."""
+        backbone, head = self.model.backbone, self.model.head
+        weight = backbone.blocks[0][0].weight
+        nx, ny = self.variant.grid_size
+        memory = torch.channels_last if self.infer.channels_last and self.device.type == "cpu" else torch.contiguous_format
+        image = torch.zeros(1, weight.shape[1], ny, nx, dtype=weight.dtype, device=self.device)
+        try:
+            self.model.backbone = torch.compile(backbone, dynamic=False)
+            self.model.head = torch.compile(head, dynamic=False)
+            with torch.inference_mode():
+                self.model.head(self.model.backbone(image.contiguous(memory_format=memory)))
+        except (RuntimeError, OSError) as err:  # no C++ compiler, unsupported op...: stay eager
+            warnings.warn(f"torch.compile failed, running eager: {type(err).__name__}: {str(err)[:200]}")
+            self.model.backbone, self.model.head = backbone, head
 
     @classmethod
     def from_checkpoint(cls, path: str | Path, infer: InferConfig | None = None, device: str = "cpu") -> "PillarsDetector":

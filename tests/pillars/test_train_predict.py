@@ -87,3 +87,22 @@ def test_tiny_overfit_detects_the_boxes(tmp_path):
     back = read_labels(files[0], with_score=True)
     assert len(back) == len(found)
     np.testing.assert_allclose(back.lidar_boxes(ds.calib("000000").Tr_velo_to_cam)[:, :3], found.boxes[:, :3], atol=0.006)
+
+
+def test_a_failing_compile_falls_back_to_eager(synthetic_kitti, tmp_path, monkeypatch):
+    import dataclasses
+
+    from roadside.pillars.config import InferConfig
+
+    res = train(small_profile(epochs=1), "roadside360", synthetic_kitti, tmp_path / "run", progress=False)
+    eager = PillarsDetector.from_checkpoint(res.model_path)
+
+    def broken(module, **kwargs):
+        raise RuntimeError("no C++ compiler")
+
+    monkeypatch.setattr(torch, "compile", broken)
+    with pytest.warns(UserWarning, match="torch.compile failed, running eager"):
+        det = PillarsDetector.from_checkpoint(res.model_path, dataclasses.replace(InferConfig(), compile=True))
+    pts = KittiDataset(synthetic_kitti).points("000001")
+    a, b = eager.network(det.pillars(pts)), det.network(det.pillars(pts))
+    assert all(torch.equal(x, y) for x, y in zip(a, b))
