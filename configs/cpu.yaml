@@ -6,8 +6,9 @@ dataset:
   val_scenarios: 2
   test_scenarios: 2
   record_every_steps: 20  # one frame per simulated second
-# PointPillars: both variants (paper, roadside360) train under this one budget. About 0.3 s per frame
-# and pass (batch 4, bf16 autocast, 2 cores, roadside360): 15 epochs x 800 train frames is about an hour.
+# PointPillars: both variants (paper, roadside360) train under this one budget. roadside360 costs
+# 0.38 s per frame and pass (batch 4, bf16 autocast, 2 shared cores; bench_pointpillars --train-steps):
+# 12 epochs x 800 train frames is about an hour. The paper variant has twice the cells: about two.
 pillars:
   train:
-    epochs: 15
+    epochs: 12

@@ -197,8 +197,9 @@ class Roadside360Variant(PillarsVariant):
     that covers the 100 m square); z in [-3.57, 1.03] m: 0.4 m below the road (z = -3.17 in the
     lidar frame, plus noise and kerbs) up to 4.2 m above it (the tallest trucks). Pillars are
     0.32 m: a 320 x 320 grid, a quarter of the cells 0.16 m pillars would need over this area,
-    which is what lets a 2-core CPU run it at 10 Hz (see ``benchmarks/bench_pointpillars.py``);
-    a 25,000-ray sweep is sparse enough that finer pillars would mostly stay empty.
+    which is what lets a 2-core CPU run it at about 10 Hz (``benchmarks/bench_pointpillars.py``:
+    bf16 network 68-86 ms a sweep on this machine); a 25,000-ray sweep is sparse enough that finer
+    pillars would mostly stay empty (a synthetic sweep fills 6.6 % of the 320 x 320 cells).
     """
 
     point_cloud_range: tuple[float, float, float, float, float, float] = (-51.2, -51.2, -3.57, 51.2, 51.2, 1.03)
