@@ -190,7 +190,7 @@ def nms_bev(boxes: np.ndarray, scores: np.ndarray, iou_threshold: float, max_kee
 
     Boxes are taken best score first; a box is dropped when its BEV IoU with a kept box exceeds
     ``iou_threshold``. The IoU is the evaluator's exact one (:func:`roadside.evaluate.iou.iou_bev_pairs`),
-    asked only for the pairs whose circumscribed circles overlap (all others have IoU 0).
+    asked only for pairs of a kept box and a live candidate whose circumscribed circles overlap.
 
     Args:
         boxes: ``(M, 7)`` ``(x, y, z, l, w, h, yaw)``, metres and radians, lidar frame.
@@ -213,22 +213,25 @@ def nms_bev(boxes: np.ndarray, scores: np.ndarray, iou_threshold: float, max_kee
     order = np.argsort(-scores, kind="stable")
     b = boxes[order]
     radius = 0.5 * np.hypot(b[:, 3], b[:, 4])
-    d = np.hypot(b[:, None, 0] - b[None, :, 0], b[:, None, 1] - b[None, :, 1])
-    i, j = np.nonzero(np.triu(d < radius[:, None] + radius[None, :], k=1))
-    over = iou_bev_pairs(b, b, i, j) > iou_threshold
-    i, j = i[over], j[over]
-    # adjacency: for each box, the lower-ranked boxes it suppresses
-    starts = np.searchsorted(i, np.arange(m + 1))
-    suppressed = np.zeros(m, dtype=bool)
-    keep = []
+    area = b[:, 3] * b[:, 4]
+    alive = np.ones(m, dtype=bool)
+    keep: list[int] = []
     limit = m if max_keep is None else max_keep
     for k in range(m):
-        if suppressed[k]:
+        if not alive[k]:
             continue
         keep.append(k)
         if len(keep) >= limit:
             break
-        suppressed[j[starts[k]:starts[k + 1]]] = True
+        # IoU only of this kept box with the live lower-ranked boxes its circle reaches: a dense
+        # cluster of n candidates costs (kept in it) x n overlaps, not n^2
+        rest = np.flatnonzero(alive[k + 1:]) + (k + 1)
+        near = rest[(np.hypot(b[rest, 0] - b[k, 0], b[rest, 1] - b[k, 1]) < radius[k] + radius[rest])
+                    # IoU <= smaller area / larger area: pairs that cannot pass the threshold are skipped
+                    & (np.minimum(area[k], area[rest]) > iou_threshold * np.maximum(area[k], area[rest]))]
+        if near.size:
+            iou = iou_bev_pairs(b, b, np.full(near.size, k), near)
+            alive[near[iou > iou_threshold]] = False
     return order[np.asarray(keep, dtype=np.int64)]
 
 
