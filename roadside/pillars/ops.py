@@ -18,6 +18,9 @@ import torch
 
 from roadside.evaluate.iou import iou_bev_pairs
 
+#: Up to this many candidate pairs, NMS computes every overlap in one call; beyond, per kept box.
+_NMS_PAIRS_AT_ONCE = 20_000
+
 #: Names of the 9 per-point features of :func:`pillar_features` (Lang et al. 2019, Sec. 2.1).
 FEATURE_NAMES = ("x", "y", "z", "r", "x_c", "y_c", "z_c", "x_p", "y_p")
 
@@ -190,7 +193,8 @@ def nms_bev(boxes: np.ndarray, scores: np.ndarray, iou_threshold: float, max_kee
 
     Boxes are taken best score first; a box is dropped when its BEV IoU with a kept box exceeds
     ``iou_threshold``. The IoU is the evaluator's exact one (:func:`roadside.evaluate.iou.iou_bev_pairs`),
-    asked only for pairs of a kept box and a live candidate whose circumscribed circles overlap.
+    asked only for pairs whose axis-aligned bounding rectangles meet and whose area ratio allows the threshold;
+    all of them in one call when they are few (a trained model), else per kept box (a dense heap).
 
     Args:
         boxes: ``(M, 7)`` ``(x, y, z, l, w, h, yaw)``, metres and radians, lidar frame.
@@ -212,25 +216,43 @@ def nms_bev(boxes: np.ndarray, scores: np.ndarray, iou_threshold: float, max_kee
         return np.zeros(0, dtype=np.int64)
     order = np.argsort(-scores, kind="stable")
     b = boxes[order]
-    radius = 0.5 * np.hypot(b[:, 3], b[:, 4])
     area = b[:, 3] * b[:, 4]
-    alive = np.ones(m, dtype=bool)
-    keep: list[int] = []
     limit = m if max_keep is None else max_keep
+    # pairs that can overlap above the threshold: their axis-aligned bounding rectangles meet, and
+    # IoU <= smaller area / larger area leaves room for it
+    c, s = np.abs(np.cos(b[:, 6])), np.abs(np.sin(b[:, 6]))
+    ex, ey = (b[:, 3] * c + b[:, 4] * s) / 2, (b[:, 3] * s + b[:, 4] * c) / 2
+    can = ((np.abs(b[:, None, 0] - b[None, :, 0]) < ex[:, None] + ex[None, :])
+           & (np.abs(b[:, None, 1] - b[None, :, 1]) < ey[:, None] + ey[None, :])
+           & (np.minimum(area[:, None], area[None, :]) > iou_threshold * np.maximum(area[:, None], area[None, :])))
+    i, j = np.nonzero(np.triu(can, k=1))
+    if i.size <= _NMS_PAIRS_AT_ONCE:  # a trained model's candidates cluster: one vectorised call
+        over = iou_bev_pairs(b, b, i, j) > iou_threshold
+        i, j = i[over], j[over]
+        starts = np.searchsorted(i, np.arange(m + 1))
+        suppressed = np.zeros(m, dtype=bool)
+        keep: list[int] = []
+        for k in range(m):
+            if suppressed[k]:
+                continue
+            keep.append(k)
+            if len(keep) >= limit:
+                break
+            suppressed[j[starts[k]:starts[k + 1]]] = True
+        return order[np.asarray(keep, dtype=np.int64)]
+    # a dense heap of candidates (an untrained net): IoU only of each kept box with the live boxes
+    # it can suppress, (kept) x n overlaps instead of n^2
+    alive = np.ones(m, dtype=bool)
+    keep = []
     for k in range(m):
         if not alive[k]:
             continue
         keep.append(k)
         if len(keep) >= limit:
             break
-        # IoU only of this kept box with the live lower-ranked boxes its circle reaches: a dense
-        # cluster of n candidates costs (kept in it) x n overlaps, not n^2
-        rest = np.flatnonzero(alive[k + 1:]) + (k + 1)
-        near = rest[(np.hypot(b[rest, 0] - b[k, 0], b[rest, 1] - b[k, 1]) < radius[k] + radius[rest])
-                    # IoU <= smaller area / larger area: pairs that cannot pass the threshold are skipped
-                    & (np.minimum(area[k], area[rest]) > iou_threshold * np.maximum(area[k], area[rest]))]
+        near = np.flatnonzero(can[k, k + 1:] & alive[k + 1:]) + (k + 1)
         if near.size:
-            iou = iou_bev_pairs(b, b, np.full(near.size, k), near)
+            iou = iou_bev_pairs(b[k:k + 1], b[near], np.zeros(near.size, np.int64), np.arange(near.size))
             alive[near[iou > iou_threshold]] = False
     return order[np.asarray(keep, dtype=np.int64)]
 

@@ -102,8 +102,12 @@ def _brute_nms(boxes, scores, thr):
     return keep
 
 
+@pytest.mark.parametrize("at_once", [20_000, 0])
 @pytest.mark.parametrize("thr", [0.01, 0.1, 0.5])
-def test_nms_against_brute_force(thr):
+def test_nms_against_brute_force(thr, at_once, monkeypatch):
+    import roadside.pillars.ops as ops
+
+    monkeypatch.setattr(ops, "_NMS_PAIRS_AT_ONCE", at_once)  # both the one-call and the per-kept-box path
     rng = np.random.default_rng(4)
     boxes = _random_boxes(rng, 150, spread=10.0)
     scores = rng.random(150)
