@@ -13,7 +13,8 @@ bfloat16, channels-last), ``onnx`` (the float32 network in ONNX Runtime), ``comp
 ``torch.compile`` on backbone and head). The last line is a JSON object: ``fps`` and ``stages_ms``
 (``pillars``, ``network``, ``postprocess``, medians) of the default ``bf16`` path, and every mode under ``modes``
 with ``fps_best`` / ``stages_ms_best`` of its fastest sweep (on a shared machine the median carries other
-jobs' load; ``load_avg_1min`` says how much there was).
+jobs' load; ``load_avg_1min`` says how much there was). When another job holds one of the two cores,
+``--threads 1`` is several times faster than 2: two OpenMP threads then wait on each other at every op.
 """
 
 from __future__ import annotations

@@ -159,7 +159,8 @@ def build_parser() -> argparse.ArgumentParser:
     t3.add_argument("--data", help="dataset folder (default: data/<profile>)")
     t3.add_argument("--run", help="run folder (default: build/pillars/<profile>-<variant>); resumed if present")
     t3.add_argument("--device", default="cpu", help="torch device, e.g. cpu or cuda")
-    t3.add_argument("--threads", type=int, default=0, help="torch CPU threads (default: torch's choice)")
+    t3.add_argument("--threads", type=int, default=0,
+                    help="torch CPU threads (default: torch's choice; 1 is faster when other jobs share the cores)")
     t3.add_argument("--stop-after-epochs", type=int, help="stop once this many epochs are done (resume later)")
     t3.add_argument("--no-progress", action="store_true", help="no progress bar")
     t3.set_defaults(func=_train3d)
