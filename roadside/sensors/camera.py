@@ -1,0 +1,239 @@
+"""The rig's four cameras: offscreen pyrender (EGL) renders of the world and the posed vehicles.
+
+Speed is the design constraint (Mesa's llvmpipe software rasteriser on two cores, four 640x480
+views per frame), and pyrender's per-draw Python overhead is about a millisecond, so:
+
+* the whole static world is **one** primitive (one draw call), uploaded once and kept resident;
+* all vehicles of a frame are **one** primitive, re-uploaded per frame (a few thousand vertices;
+  far cheaper than a draw call per vehicle and part);
+* lighting (sun, sky and ground ambient, Lambert) is **baked** into vertex colours and drawn with
+  pyrender's ``FLAT`` shader: no per-pixel PBR, no shadow passes;
+* back faces are culled (every mesh is wound outward), no multisampling, the camera node is moved
+  between the four views and one renderer is reused for everything.
+
+Pixel convention: KITTI/OpenCV put pixel centres at integer coordinates, OpenGL at half-integers;
+the principal point is shifted by half a pixel so a point projecting (Eq. 5) to ``(u, v)`` lands in
+pixel ``(round(u), round(v))``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from OpenGL import GL
+
+from roadside.config import RigConfig
+from roadside.rig import camera_intrinsics, camera_to_world
+from roadside.scene.vehicles import PosedVehicles, pose_vehicles
+from roadside.scene.world import World
+from roadside.sensors.gl import pyrender
+from roadside.sim.state import VehicleStates
+
+#: OpenCV camera axes (x right, y down, z forward) -> OpenGL camera axes (x right, y up, z back).
+CV_TO_GL = np.diag([1.0, -1.0, -1.0, 1.0])
+
+
+@dataclass(frozen=True)
+class Lighting:
+    """A clear day: a sun, a sky dome and light bounced off the ground, baked per vertex.
+
+    ``colour = albedo * (sky * (0.5 + 0.5 n_z) + ground * (0.5 - 0.5 n_z) + sun * max(0, n . s))``
+    with ``s`` the direction towards the sun (azimuth counter-clockwise from east, elevation up).
+    """
+
+    sun_azimuth_deg: float = 125.0
+    sun_elevation_deg: float = 48.0
+    sun: float = 0.72
+    sky: float = 0.46
+    ground: float = 0.18
+    sky_zenith: tuple[float, float, float] = (0.42, 0.60, 0.86)
+    sky_horizon: tuple[float, float, float] = (0.80, 0.86, 0.92)
+
+    @property
+    def sun_direction(self) -> np.ndarray:
+        az, el = np.radians(self.sun_azimuth_deg), np.radians(self.sun_elevation_deg)
+        return np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
+
+
+def bake_lighting(normals: np.ndarray, colors: np.ndarray, lighting: Lighting) -> np.ndarray:
+    """``(V, 4)`` float32 RGBA: ``(V, 3)`` albedo ``colors`` lit for ``(V, 3)`` unit ``normals`` (world frame).
+
+    >>> bake_lighting(np.array([[0.0, 0.0, 1.0]]), np.ones((1, 3)), Lighting(sun=0.0, sky=0.5, ground=0.2))
+    array([[0.5, 0.5, 0.5, 1. ]], dtype=float32)
+    """
+    n = np.asarray(normals, dtype=np.float32)
+    nz = n[:, 2:3]
+    light = (lighting.sky * (0.5 + 0.5 * nz) + lighting.ground * (0.5 - 0.5 * nz)
+             + lighting.sun * np.clip(n @ lighting.sun_direction.astype(np.float32), 0.0, None)[:, None])
+    rgb = np.clip(np.asarray(colors, dtype=np.float32) * light, 0.0, 1.0)
+    return np.concatenate([rgb, np.ones((len(rgb), 1), dtype=np.float32)], 1)
+
+
+def sky_dome(lighting: Lighting, radius: float, centre: np.ndarray, segments: int = 24, rings: int = 8) -> pyrender.Mesh:
+    """An inward-facing hemisphere coloured from the horizon haze up to the zenith blue."""
+    el = np.radians(np.linspace(-8.0, 90.0, rings + 1))
+    az = np.linspace(0.0, 2 * np.pi, segments, endpoint=False)
+    E, A = np.meshgrid(el, az, indexing="ij")
+    verts = np.stack([np.cos(E) * np.cos(A), np.cos(E) * np.sin(A), np.sin(E)], -1).reshape(-1, 3)
+    t = np.clip(np.sin(E), 0.0, 1.0).reshape(-1, 1) ** 0.6
+    colors = (1 - t) * np.array(lighting.sky_horizon) + t * np.array(lighting.sky_zenith)
+    faces = []
+    for i in range(rings):
+        for j in range(segments):
+            a, b = i * segments + j, i * segments + (j + 1) % segments
+            c, d = a + segments, b + segments
+            faces += [[a, c, b], [b, c, d]]  # wound to face the centre
+    rgba = np.concatenate([colors, np.ones((len(colors), 1))], 1).astype(np.float32)
+    prim = pyrender.Primitive(positions=(verts * radius + centre).astype(np.float32), color_0=rgba,
+                              indices=np.array(faces, dtype=np.uint32), mode=pyrender.constants.GLTF.TRIANGLES,
+                              material=_WHITE)
+    return pyrender.Mesh([prim])
+
+
+_WHITE = pyrender.MetallicRoughnessMaterial(baseColorFactor=(1.0, 1.0, 1.0, 1.0), metallicFactor=0.0,
+                                            roughnessFactor=1.0)
+
+
+def _mesh(vertices: np.ndarray, faces: np.ndarray, rgba: np.ndarray) -> pyrender.Mesh:
+    prim = pyrender.Primitive(positions=np.ascontiguousarray(vertices, dtype=np.float32),
+                              color_0=np.ascontiguousarray(rgba, dtype=np.float32),
+                              indices=np.ascontiguousarray(faces, dtype=np.uint32),
+                              mode=pyrender.constants.GLTF.TRIANGLES, material=_WHITE)
+    return pyrender.Mesh([prim])
+
+
+class _SingleSampleRenderer(pyrender.Renderer):
+    """pyrender's renderer with a single-sample framebuffer (its offscreen path always uses 4x MSAA,
+    which doubles the raster cost on a software rasteriser) and a float32 depth read-back."""
+
+    def _configure_main_framebuffer(self) -> None:
+        if self._main_fb is not None and self._main_fb_dims == (self.viewport_width, self.viewport_height):
+            return
+        self._delete_main_framebuffer()
+        self._main_cb, self._main_db = GL.glGenRenderbuffers(2)
+        GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, self._main_cb)
+        GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_RGBA, self.viewport_width, self.viewport_height)
+        GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, self._main_db)
+        GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_DEPTH_COMPONENT24, self.viewport_width, self.viewport_height)
+        self._main_fb = GL.glGenFramebuffers(1)
+        GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, self._main_fb)
+        GL.glFramebufferRenderbuffer(GL.GL_DRAW_FRAMEBUFFER, GL.GL_COLOR_ATTACHMENT0, GL.GL_RENDERBUFFER, self._main_cb)
+        GL.glFramebufferRenderbuffer(GL.GL_DRAW_FRAMEBUFFER, GL.GL_DEPTH_ATTACHMENT, GL.GL_RENDERBUFFER, self._main_db)
+        # the forward pass draws into _main_fb_ms: point it at the single-sample buffer
+        self._main_fb_ms, self._main_cb_ms, self._main_db_ms = self._main_fb, self._main_cb, self._main_db
+        self._main_fb_dims = (self.viewport_width, self.viewport_height)
+
+    def _delete_main_framebuffer(self) -> None:
+        if self._main_fb is not None:
+            GL.glDeleteFramebuffers(1, [self._main_fb])
+            GL.glDeleteRenderbuffers(2, [self._main_cb, self._main_db])
+        self._main_fb = self._main_cb = self._main_db = None
+        self._main_fb_ms = self._main_cb_ms = self._main_db_ms = None
+        self._main_fb_dims = (None, None)
+
+    def _read_main_framebuffer(self, scene: pyrender.Scene, flags: int):
+        width, height = self._main_fb_dims
+        GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, self._main_fb)
+        depth = np.frombuffer(GL.glReadPixels(0, 0, width, height, GL.GL_DEPTH_COMPONENT, GL.GL_FLOAT),
+                              dtype=np.float32).reshape(height, width)
+        color = None
+        if not flags & pyrender.RenderFlags.DEPTH_ONLY:
+            color = np.frombuffer(GL.glReadPixels(0, 0, width, height, GL.GL_RGB, GL.GL_UNSIGNED_BYTE),
+                                  dtype=np.uint8).reshape(height, width, 3)
+        return color, depth
+
+
+class CameraRenderer:
+    """Renders the rig's cameras: ``render(vehicles) -> (rgb, depth)``.
+
+    Args:
+        world: the static world (uploaded once).
+        rig: poses and intrinsics (``roadside.rig``), Table 2 defaults.
+        lighting: sun and sky.
+        znear_m, zfar_m: clip planes; depth precision at 100 m is ~2 mm with the defaults.
+
+    The renderer owns an EGL context; call :meth:`close` (or use it as a context manager) to free it.
+    """
+
+    def __init__(self, world: World, rig: RigConfig, lighting: Lighting = Lighting(), znear_m: float = 0.25,
+                 zfar_m: float = 4000.0) -> None:
+        self.rig = rig
+        self.lighting = lighting
+        cam = rig.camera
+        self.width, self.height = cam.width_px, cam.height_px
+        self._offscreen = pyrender.OffscreenRenderer(self.width, self.height)
+        self._offscreen._renderer.delete()
+        self._offscreen._renderer = _SingleSampleRenderer(self.width, self.height)
+        self._renderer = self._offscreen._renderer
+        self.znear, self.zfar = znear_m, zfar_m
+        self._dome_radius = zfar_m * 0.5
+        self._scene = pyrender.Scene(bg_color=(*lighting.sky_horizon, 1.0), ambient_light=(0.0, 0.0, 0.0))
+        arrays = world.arrays()
+        rgba = bake_lighting(arrays.vertex_normals, arrays.vertex_colors, lighting)
+        self._scene.add(_mesh(arrays.vertices, arrays.faces, rgba), name="world")
+        centre = np.array([*rig.pole_xy_m, 0.0])
+        self._scene.add(sky_dome(lighting, self._dome_radius, centre), name="sky")
+        k = camera_intrinsics(cam)
+        # +0.5: OpenCV pixel centres at integers -> OpenGL pixel centres at half-integers
+        self._camera = pyrender.IntrinsicsCamera(fx=k[0, 0], fy=k[1, 1], cx=k[0, 2] + 0.5, cy=k[1, 2] + 0.5,
+                                                 znear=znear_m, zfar=zfar_m)
+        self._poses = [camera_to_world(rig, i) @ CV_TO_GL for i in range(rig.num_cameras)]
+        self._camera_node = self._scene.add(self._camera, pose=self._poses[0], name="camera")
+        self._vehicle_node: pyrender.Node | None = None
+        self._flags = pyrender.RenderFlags.FLAT | pyrender.RenderFlags.OFFSCREEN
+
+    # ------------------------------------------------------------------ frame
+    def set_vehicles(self, vehicles: VehicleStates | PosedVehicles) -> None:
+        """Replace the vehicles of the scene (one primitive for all of them)."""
+        posed = vehicles if isinstance(vehicles, PosedVehicles) else pose_vehicles(vehicles)
+        if self._vehicle_node is not None:
+            self._scene.remove_node(self._vehicle_node)
+            self._vehicle_node = None
+        if len(posed):
+            rgba = bake_lighting(posed.vertex_normals, posed.vertex_colors, self.lighting)
+            self._vehicle_node = self._scene.add(_mesh(posed.vertices, posed.faces, rgba), name="vehicles")
+
+    def render_view(self, k: int, depth_only: bool = False) -> tuple[np.ndarray | None, np.ndarray]:
+        """Camera K of the current scene: ``rgb`` ``(H, W, 3)`` uint8 (None if ``depth_only``) and
+        ``depth`` ``(H, W)`` float32 metres along the optical axis, 0 where the ray sees sky."""
+        self._scene.set_pose(self._camera_node, self._poses[k])
+        flags = self._flags | (pyrender.RenderFlags.DEPTH_ONLY if depth_only else 0)
+        color, zbuf = self._renderer.render(self._scene, flags)
+        return (None if color is None else color[::-1]), self._linear_depth(zbuf[::-1])
+
+    def render(self, vehicles: VehicleStates | PosedVehicles) -> tuple[np.ndarray, np.ndarray]:
+        """All cameras for one frame.
+
+        Returns:
+            ``rgb`` ``(K, H, W, 3)`` uint8 and ``depth`` ``(K, H, W)`` float32 metres along each
+            camera's optical axis (0 where sky).
+        """
+        self.set_vehicles(vehicles)
+        rgb = np.empty((self.rig.num_cameras, self.height, self.width, 3), dtype=np.uint8)
+        depth = np.empty((self.rig.num_cameras, self.height, self.width), dtype=np.float32)
+        for k in range(self.rig.num_cameras):
+            c, d = self.render_view(k)
+            rgb[k], depth[k] = c, d
+        return rgb, depth
+
+    def _linear_depth(self, zbuf: np.ndarray) -> np.ndarray:
+        n, f = np.float32(self.znear), np.float32(self.zfar)
+        ndc = np.float32(2.0) * zbuf - np.float32(1.0)
+        with np.errstate(divide="ignore"):
+            d = (np.float32(2.0) * n * f) / (f + n - ndc * (f - n))
+        # the sky dome and the cleared background are 'sky': depth 0
+        d[(zbuf >= 1.0) | (d > np.float32(0.3 * self._dome_radius))] = 0.0
+        return d
+
+    # ------------------------------------------------------------------ lifetime
+    def close(self) -> None:
+        if self._offscreen is not None:
+            self._offscreen.delete()
+            self._offscreen = None
+
+    def __enter__(self) -> "CameraRenderer":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
