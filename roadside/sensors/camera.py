@@ -27,7 +27,7 @@ from roadside.config import RigConfig
 from roadside.rig import camera_intrinsics, camera_to_world
 from roadside.scene.vehicles import PosedVehicles, pose_vehicles
 from roadside.scene.world import World
-from roadside.sensors.gl import pyrender
+from roadside.sensors.gl import offscreen_context, pyrender
 from roadside.sim.state import VehicleStates
 
 #: OpenCV camera axes (x right, y down, z forward) -> OpenGL camera axes (x right, y up, z back).
@@ -95,6 +95,27 @@ _WHITE = pyrender.MetallicRoughnessMaterial(baseColorFactor=(1.0, 1.0, 1.0, 1.0)
                                             roughnessFactor=1.0)
 
 
+def frustum_faces(vertices: np.ndarray, faces: np.ndarray, cam_to_world: np.ndarray, intrinsics: np.ndarray,
+                  width: int, height: int, znear: float) -> np.ndarray:
+    """The ``faces`` (F, 3) that may be seen by a camera, nearest to it first.
+
+    A face is dropped only when all three ``vertices`` (V, 3, world) lie outside the same plane of
+    the view frustum (behind the near plane, or beyond one image border), so nothing visible is
+    lost. The rest are ordered by their centroids' distance from the camera, so the depth test
+    rejects the fragments of hidden faces before they are shaded.
+    """
+    world_to_cam = np.linalg.inv(cam_to_world)
+    p = vertices.astype(np.float64) @ world_to_cam[:3, :3].T + world_to_cam[:3, 3]
+    x, y, z = p[:, 0], p[:, 1], p[:, 2]
+    f, cx, cy = intrinsics[0, 0], intrinsics[0, 2], intrinsics[1, 2]
+    outside = np.stack([z < znear, x * f > (width - cx + 1) * z, x * f < -(cx + 1) * z,
+                        y * f > (height - cy + 1) * z, y * f < -(cy + 1) * z], 1)  # (V, 5)
+    culled = np.all(outside[faces], axis=1).any(axis=1)
+    kept = faces[~culled]
+    dist = np.linalg.norm(p[kept].mean(axis=1), axis=1)
+    return kept[np.argsort(dist, kind="stable")]
+
+
 def _mesh(vertices: np.ndarray, faces: np.ndarray, rgba: np.ndarray) -> pyrender.Mesh:
     prim = pyrender.Primitive(positions=np.ascontiguousarray(vertices, dtype=np.float32),
                               color_0=np.ascontiguousarray(rgba, dtype=np.float32),
@@ -133,15 +154,23 @@ class _SingleSampleRenderer(pyrender.Renderer):
         self._main_fb_dims = (None, None)
 
     def _read_main_framebuffer(self, scene: pyrender.Scene, flags: int):
+        # RGBA bytes and 32-bit unsigned depth are the formats llvmpipe copies without conversion
+        # (RGB and float depth take 3-7x longer to read back).
         width, height = self._main_fb_dims
         GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, self._main_fb)
-        depth = np.frombuffer(GL.glReadPixels(0, 0, width, height, GL.GL_DEPTH_COMPONENT, GL.GL_FLOAT),
-                              dtype=np.float32).reshape(height, width)
+        depth = np.frombuffer(GL.glReadPixels(0, 0, width, height, GL.GL_DEPTH_COMPONENT, GL.GL_UNSIGNED_INT),
+                              dtype=np.uint32).reshape(height, width)
         color = None
         if not flags & pyrender.RenderFlags.DEPTH_ONLY:
-            color = np.frombuffer(GL.glReadPixels(0, 0, width, height, GL.GL_RGB, GL.GL_UNSIGNED_BYTE),
-                                  dtype=np.uint8).reshape(height, width, 3)
+            color = np.frombuffer(GL.glReadPixels(0, 0, width, height, GL.GL_RGBA, GL.GL_UNSIGNED_BYTE),
+                                  dtype=np.uint8).reshape(height, width, 4)
         return color, depth
+
+    def _sorted_mesh_nodes(self, scene: pyrender.Scene) -> list:
+        # pyrender sorts back to front by node position (all ours sit at the origin); draw in the
+        # order the nodes were given a ``draw_order`` instead: near things first, so the depth
+        # test rejects hidden fragments early.
+        return sorted((n for n in scene.mesh_nodes if n.mesh.is_visible), key=lambda n: getattr(n, "draw_order", 0))
 
 
 class CameraRenderer:
@@ -159,27 +188,40 @@ class CameraRenderer:
     def __init__(self, world: World, rig: RigConfig, lighting: Lighting = Lighting(), znear_m: float = 0.25,
                  zfar_m: float = 4000.0) -> None:
         self.rig = rig
+        self.world = world
         self.lighting = lighting
         cam = rig.camera
         self.width, self.height = cam.width_px, cam.height_px
-        self._offscreen = pyrender.OffscreenRenderer(self.width, self.height)
-        self._offscreen._renderer.delete()
-        self._offscreen._renderer = _SingleSampleRenderer(self.width, self.height)
-        self._renderer = self._offscreen._renderer
+        self._context = offscreen_context(self.width, self.height)
+        self._renderer = _SingleSampleRenderer(self.width, self.height)
         self.znear, self.zfar = znear_m, zfar_m
         self._dome_radius = zfar_m * 0.5
         self._scene = pyrender.Scene(bg_color=(*lighting.sky_horizon, 1.0), ambient_light=(0.0, 0.0, 0.0))
+        k_int = camera_intrinsics(cam)
+        self._poses = [camera_to_world(rig, i) @ CV_TO_GL for i in range(rig.num_cameras)]
         arrays = world.arrays()
         rgba = bake_lighting(arrays.vertex_normals, arrays.vertex_colors, lighting)
-        self._scene.add(_mesh(arrays.vertices, arrays.faces, rgba), name="world")
+        # one static mesh per camera: the world's triangles that can touch its view, nearest first
+        self._static_nodes = []
+        for i in range(rig.num_cameras):
+            faces = frustum_faces(arrays.vertices, arrays.faces, camera_to_world(rig, i), k_int, self.width,
+                                  self.height, znear_m)
+            node = self._scene.add(_mesh(arrays.vertices, faces, rgba), name=f"world_{i}")
+            node.draw_order = 1
+            self._static_nodes.append(node)
         centre = np.array([*rig.pole_xy_m, 0.0])
-        self._scene.add(sky_dome(lighting, self._dome_radius, centre), name="sky")
-        k = camera_intrinsics(cam)
+        self._sky_node = self._scene.add(sky_dome(lighting, self._dome_radius, centre), name="sky")
+        self._sky_node.draw_order = 2
         # +0.5: OpenCV pixel centres at integers -> OpenGL pixel centres at half-integers
-        self._camera = pyrender.IntrinsicsCamera(fx=k[0, 0], fy=k[1, 1], cx=k[0, 2] + 0.5, cy=k[1, 2] + 0.5,
-                                                 znear=znear_m, zfar=zfar_m)
-        self._poses = [camera_to_world(rig, i) @ CV_TO_GL for i in range(rig.num_cameras)]
+        self._camera = pyrender.IntrinsicsCamera(fx=k_int[0, 0], fy=k_int[1, 1], cx=k_int[0, 2] + 0.5,
+                                                 cy=k_int[1, 2] + 0.5, znear=znear_m, zfar=zfar_m)
         self._camera_node = self._scene.add(self._camera, pose=self._poses[0], name="camera")
+        # depth read back as 32-bit unsigned z: metres = A / (B - z) (perspective depth inverted)
+        scale = float(2**32 - 1)
+        self._depth_a = np.float32(znear_m * zfar_m / (zfar_m - znear_m) * scale)
+        self._depth_b = np.float32(zfar_m / (zfar_m - znear_m) * scale)
+        sky_m = 0.3 * self._dome_radius
+        self._sky_z = np.float32(self._depth_b - self._depth_a / sky_m)
         self._vehicle_node: pyrender.Node | None = None
         self._flags = pyrender.RenderFlags.FLAT | pyrender.RenderFlags.OFFSCREEN
 
@@ -193,14 +235,18 @@ class CameraRenderer:
         if len(posed):
             rgba = bake_lighting(posed.vertex_normals, posed.vertex_colors, self.lighting)
             self._vehicle_node = self._scene.add(_mesh(posed.vertices, posed.faces, rgba), name="vehicles")
+            self._vehicle_node.draw_order = 0
 
     def render_view(self, k: int, depth_only: bool = False) -> tuple[np.ndarray | None, np.ndarray]:
         """Camera K of the current scene: ``rgb`` ``(H, W, 3)`` uint8 (None if ``depth_only``) and
         ``depth`` ``(H, W)`` float32 metres along the optical axis, 0 where the ray sees sky."""
+        self._context.make_current()  # several renderers may share a thread
         self._scene.set_pose(self._camera_node, self._poses[k])
+        for i, node in enumerate(self._static_nodes):
+            node.mesh.is_visible = i == k
         flags = self._flags | (pyrender.RenderFlags.DEPTH_ONLY if depth_only else 0)
         color, zbuf = self._renderer.render(self._scene, flags)
-        return (None if color is None else color[::-1]), self._linear_depth(zbuf[::-1])
+        return (None if color is None else color[::-1, :, :3]), self._linear_depth(zbuf[::-1])
 
     def render(self, vehicles: VehicleStates | PosedVehicles) -> tuple[np.ndarray, np.ndarray]:
         """All cameras for one frame.
@@ -218,19 +264,21 @@ class CameraRenderer:
         return rgb, depth
 
     def _linear_depth(self, zbuf: np.ndarray) -> np.ndarray:
-        n, f = np.float32(self.znear), np.float32(self.zfar)
-        ndc = np.float32(2.0) * zbuf - np.float32(1.0)
-        with np.errstate(divide="ignore"):
-            d = (np.float32(2.0) * n * f) / (f + n - ndc * (f - n))
-        # the sky dome and the cleared background are 'sky': depth 0
-        d[(zbuf >= 1.0) | (d > np.float32(0.3 * self._dome_radius))] = 0.0
+        """``(H, W)`` uint32 depth buffer -> float32 metres along the optical axis, 0 for sky."""
+        z = zbuf.astype(np.float32)
+        d = self._depth_a / (self._depth_b - z)
+        d *= z < self._sky_z  # the sky dome and the cleared background read as 0
         return d
 
     # ------------------------------------------------------------------ lifetime
     def close(self) -> None:
-        if self._offscreen is not None:
-            self._offscreen.delete()
-            self._offscreen = None
+        """Free the GL resources and this renderer's context (other renderers keep theirs)."""
+        if self._context is None:
+            return
+        self._context.make_current()
+        self._renderer.delete()
+        self._context.delete_context()
+        self._context = None
 
     def __enter__(self) -> "CameraRenderer":
         return self

@@ -3,7 +3,7 @@
 pyrender picks its OpenGL platform from ``PYOPENGL_PLATFORM`` when it is first imported, and
 pyrender 0.1.45 still uses ``np.infty`` (removed in numpy 2). Import pyrender as
 ``from roadside.sensors.gl import pyrender`` and nowhere else, so both happen exactly once,
-before any OpenGL import. A platform the user set (``osmesa``, or none for a desktop) is kept.
+before any OpenGL import. A platform the user set (``osmesa``) is kept.
 """
 
 from __future__ import annotations
@@ -18,4 +18,36 @@ if not hasattr(np, "infty"):
 
 import pyrender  # noqa: E402
 
-__all__ = ["pyrender"]
+__all__ = ["pyrender", "offscreen_context"]
+
+
+def offscreen_context(width: int, height: int):
+    """A current headless OpenGL context (pyrender platform object with ``make_current`` and
+    ``delete_context``) for ``PYOPENGL_PLATFORM`` = ``egl`` or ``osmesa``.
+
+    Several contexts may live in one process: unlike pyrender's EGL platform, deleting one does
+    not ``eglTerminate`` the display the others share.
+    """
+    platform = os.environ["PYOPENGL_PLATFORM"]
+    if platform == "egl":
+        from pyrender.platforms.egl import EGLPlatform, get_device_by_index
+
+        class _SharedDisplayEGL(EGLPlatform):
+            def delete_context(self) -> None:
+                from OpenGL.EGL import EGL_NO_CONTEXT, EGL_NO_SURFACE, eglDestroyContext, eglMakeCurrent
+
+                if self._egl_display is not None and self._egl_context is not None:
+                    eglMakeCurrent(self._egl_display, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT)
+                    eglDestroyContext(self._egl_display, self._egl_context)
+                self._egl_context = None
+
+        ctx = _SharedDisplayEGL(width, height, device=get_device_by_index(int(os.environ.get("EGL_DEVICE_ID", "0"))))
+    elif platform == "osmesa":
+        from pyrender.platforms.osmesa import OSMesaPlatform
+
+        ctx = OSMesaPlatform(width, height)
+    else:
+        raise RuntimeError(f"PYOPENGL_PLATFORM={platform!r}: headless rendering needs 'egl' or 'osmesa'")
+    ctx.init_context()
+    ctx.make_current()
+    return ctx

@@ -1,0 +1,35 @@
+import numpy as np
+import pytest
+
+from roadside.config import RigConfig, TrafficConfig
+from roadside.scene.world import build_world
+from roadside.sim.network import build_network
+
+
+@pytest.fixture(scope="session")
+def net_file(tmp_path_factory):
+    return build_network(TrafficConfig(), tmp_path_factory.mktemp("net")).net
+
+
+@pytest.fixture(scope="session")
+def world(net_file):
+    return build_world(net_file, TrafficConfig(), seed=0)
+
+
+@pytest.fixture(scope="session")
+def rig():
+    return RigConfig()
+
+
+def one_vehicle(x, y, yaw=0.0, vclass="car", dims=(4.5, 1.8, 1.5), vtype="car_0"):
+    """VehicleStates holding a single vehicle whose box stands on the road at (x, y)."""
+    from roadside.sim.state import VehicleStates
+
+    l, w, h = dims
+    return VehicleStates(np.array(["v0"]), np.array([vtype]), np.array([vclass]),
+                         np.array([[x, y, h / 2, l, w, h, yaw]]), np.array([[0.8, 0.1, 0.1]]), np.zeros(1))
+
+
+@pytest.fixture(scope="session")
+def make_states():
+    return one_vehicle
