@@ -5,7 +5,7 @@ vertex indices, wound counter-clockwise seen from outside (the face normal point
 renderer can cull back faces. Flat faces get their own vertices (a box has 24, not 8), so a
 vertex normal is its face's normal and baked lighting stays flat per face.
 
->>> v, f = box_mesh((0.0, 0.0, 1.0), (4.0, 2.0, 2.0))
+>>> v, f = box_mesh((0.0, 0.0, 1.0), (4.0, 2.0, 2.0), bottom=True)
 >>> v.shape, f.shape, v.min(0).tolist(), v.max(0).tolist()
 ((24, 3), (12, 3), [-2.0, -1.0, 0.0], [2.0, 1.0, 2.0])
 """
@@ -41,7 +41,7 @@ def clean_ring(polygon: np.ndarray, tol: float = 1e-6) -> np.ndarray:
     """A ``(N, 2)`` ring without repeated, closing or collinear points, counter-clockwise.
 
     >>> clean_ring(np.array([[0, 0], [1, 0], [2, 0], [2, 1], [2, 1], [0, 1], [0, 0]])).tolist()
-    [[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [0.0, 1.0]]
+    [[2.0, 0.0], [2.0, 1.0], [0.0, 1.0], [0.0, 0.0]]
     """
     p = np.asarray(polygon, dtype=np.float64)[:, :2]
     changed = True
@@ -192,7 +192,10 @@ def prism_mesh(polygon: np.ndarray, z0: float, z1: float, top: bool = True, side
 
 def box_mesh(centre: tuple[float, float, float] | np.ndarray, size: tuple[float, float, float] | np.ndarray,
              yaw: float = 0.0, bottom: bool = False) -> MeshArrays:
-    """An oriented box: ``centre`` (3,) and ``size`` (l, w, h) metres, ``yaw`` radians about +z."""
+    """An oriented box: ``centre`` (3,) and ``size`` (l, w, h) metres, ``yaw`` radians about +z.
+
+    The bottom face is left out unless ``bottom`` (boxes standing on the ground never show it).
+    """
     l, w, h = (float(s) / 2 for s in size)
     c = np.array([[-l, -w, -h], [l, -w, -h], [l, w, -h], [-l, w, -h], [-l, -w, h], [l, -w, h], [l, w, h], [-l, w, h]])
     faces = [(4, 5, 6, 7), (0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6), (3, 0, 4, 7)]

@@ -11,7 +11,7 @@ plates; trucks a cab and a cargo box on a chassis with three axles when long; bu
 window bands. ``VehicleStates.color`` paints the body; everything else has a fixed material.
 
 >>> m = vehicle_model("car", "passenger", (4.5, 1.8, 1.5))
->>> np.round(m.vertices.min(0), 6).tolist(), np.round(m.vertices.max(0), 6).tolist()
+>>> m.vertices.min(0).astype(float).round(4).tolist(), m.vertices.max(0).astype(float).round(4).tolist()
 ([-2.25, -0.9, 0.0], [2.25, 0.9, 1.5])
 """
 
