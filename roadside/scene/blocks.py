@@ -14,7 +14,8 @@ import numpy as np
 
 from roadside.scene import materials as mat
 from roadside.scene.layout import RoadLayout
-from roadside.scene.meshkit import PartCollector, box_mesh, concat, cylinder_mesh, ellipsoid_mesh, prism_mesh, quad_mesh
+from roadside.scene.meshkit import (PartCollector, concat, cylinder_mesh, ellipsoid_mesh, grid_mesh, prism_mesh,
+                                   quad_mesh, smooth_noise)
 
 LAWN_Z = 0.14  # just under the kerb height, so the sidewalk wins where the two overlap at corners
 
@@ -76,9 +77,11 @@ FOLIAGE_SHADES = np.array([[0.80, 0.85, 0.80], [0.90, 0.95, 0.85], [1.00, 1.00, 
                            [0.95, 1.10, 1.00], [1.15, 1.10, 0.85]])
 
 
-def add_lawns(col: PartCollector, blocks: list[Block]) -> None:
+def add_lawns(col: PartCollector, blocks: list[Block], seed: int) -> None:
+    """The blocks' ground: grass in 8 m cells with a patchy (+-12 %) tint."""
     for b in blocks:
-        col.add("lawn", mat.GRASS, prism_mesh(b.polygon(), 0.0, LAWN_Z, top=True, sides=False))
+        mesh = grid_mesh(b.inner[0], b.outer[0], b.inner[1], b.outer[1], LAWN_Z, 8.0)
+        col.add("lawn", mat.GRASS, mesh, tint=smooth_noise(mesh[0], seed + 1, scale_m=14.0, amplitude=0.12))
 
 
 def _facade_windows(p0: np.ndarray, p1: np.ndarray, height: float, floor_h: float, style: int,

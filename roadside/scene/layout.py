@@ -30,6 +30,7 @@ class Lane:
     shape: np.ndarray
     from_node: str
     to_node: str
+    turns: frozenset[str] = frozenset()  # SUMO directions of its connections: 's', 'l', 'r', 't', ...
 
     @property
     def direction(self) -> np.ndarray:
@@ -96,9 +97,10 @@ def read_layout(net_file: str | Path) -> RoadLayout:
     for edge in net.getEdges(withInternal=True):
         function = edge.getFunction()
         for lane in edge.getLanes():
+            normal = function == ""
             item = Lane(lane.getID(), edge.getID(), lane.getIndex(), float(lane.getWidth()), _shape(lane),
-                        edge.getFromNode().getID() if function == "" else "",
-                        edge.getToNode().getID() if function == "" else "")
+                        edge.getFromNode().getID() if normal else "", edge.getToNode().getID() if normal else "",
+                        frozenset(c.getDirection() for c in lane.getOutgoing()) if normal else frozenset())
             if function == "crossing":
                 crossings.append(item)
             elif function == "walkingarea":

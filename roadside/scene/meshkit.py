@@ -142,6 +142,20 @@ def polyline_length(polyline: np.ndarray) -> float:
     return float(np.linalg.norm(np.diff(np.asarray(polyline, dtype=np.float64), axis=0), axis=1).sum())
 
 
+def densify(polyline: np.ndarray, step_m: float) -> np.ndarray:
+    """The ``(N, D)`` polyline with points added so no segment is longer than ``step_m``.
+
+    >>> densify(np.array([[0.0, 0.0], [10.0, 0.0]]), 4.0)[:, 0].round(3).tolist()
+    [0.0, 3.333, 6.667, 10.0]
+    """
+    p = np.asarray(polyline, dtype=np.float64)
+    out = [p[:1]]
+    for a, b in zip(p[:-1], p[1:]):
+        n = max(1, int(np.ceil(np.linalg.norm(b - a) / step_m)))
+        out.append(a + (b - a) * (np.arange(1, n + 1) / n)[:, None])
+    return np.concatenate(out)
+
+
 def sub_polyline(polyline: np.ndarray, start: float, end: float) -> np.ndarray:
     """The piece of a ``(N, 2)`` polyline between arc lengths ``start`` and ``end`` (metres).
 
@@ -171,6 +185,36 @@ def polygon_mesh(polygon: np.ndarray, z: float) -> MeshArrays:
     ring = clean_ring(polygon)
     faces = triangulate_polygon(ring)
     return np.column_stack([ring, np.full(len(ring), float(z))]), faces
+
+
+def star_polygon_mesh(polygon: np.ndarray, z: float, step_m: float) -> MeshArrays:
+    """A flat upward polygon tessellated into cells of about ``step_m`` (for smooth vertex tints).
+
+    The polygon must be star-shaped around its vertex centroid (a junction is); otherwise this
+    falls back to :func:`polygon_mesh` (no interior vertices).
+    """
+    ring = clean_ring(polygon)
+    c = ring.mean(0)
+    a, b = ring, np.roll(ring, -1, axis=0)
+    cross = (a[:, 0] - c[0]) * (b[:, 1] - c[1]) - (a[:, 1] - c[1]) * (b[:, 0] - c[0])
+    if np.any(cross <= 0):
+        return polygon_mesh(polygon, z)
+    n = max(1, int(np.ceil(np.linalg.norm(ring - c, axis=1).max() / step_m)))
+    # each fan triangle (c, a, b) subdivided n times: rows k = 0..n hold k + 1 points, so the
+    # spokes c -> a of neighbouring fans carry the same points and the pieces meet without cracks
+    k = np.concatenate([np.full(r + 1, r) for r in range(n + 1)])
+    j = np.concatenate([np.arange(r + 1) for r in range(n + 1)])
+    # point (k, j) has index i = k (k + 1) / 2 + j, so (k + 1, j) is i + k + 1
+    up = [(i, i + k[i] + 1, i + k[i] + 2) for i in range(len(k)) if k[i] < n]
+    down = [(i, i + k[i] + 2, i + 1) for i in range(len(k)) if k[i] < n and j[i] < k[i]]
+    faces = np.array(up + down, dtype=np.int64)
+    u = (k / n)[:, None]
+    w = np.divide(j, k, out=np.zeros(len(k)), where=k > 0)[:, None]
+    parts = []
+    for ai, bi in zip(a, b):
+        pts = c + u * ((1 - w) * (ai - c) + w * (bi - c))
+        parts.append((np.column_stack([pts, np.full(len(pts), float(z))]), faces))
+    return concat(parts)
 
 
 def prism_mesh(polygon: np.ndarray, z0: float, z1: float, top: bool = True, sides: bool = True) -> MeshArrays:
@@ -239,6 +283,43 @@ def dashed_ribbon_mesh(polyline: np.ndarray, width: float, z: float, dash: float
     return concat(parts)
 
 
+def grid_mesh(x0: float, x1: float, y0: float, y1: float, z: float, cell_m: float) -> MeshArrays:
+    """An upward-facing rectangle ``[x0, x1] x [y0, y1]`` at height ``z``, split into ~``cell_m`` cells
+    with shared vertices (so per-vertex tints vary smoothly)."""
+    nx = max(1, int(round(abs(x1 - x0) / cell_m)))
+    ny = max(1, int(round(abs(y1 - y0) / cell_m)))
+    xs, ys = np.linspace(min(x0, x1), max(x0, x1), nx + 1), np.linspace(min(y0, y1), max(y0, y1), ny + 1)
+    X, Y = np.meshgrid(xs, ys, indexing="ij")
+    verts = np.column_stack([X.ravel(), Y.ravel(), np.full(X.size, float(z))])
+    i, j = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
+    a = (i * (ny + 1) + j).ravel()
+    b, c, d = a + (ny + 1), a + (ny + 1) + 1, a + 1
+    faces = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
+    return verts, faces
+
+
+def smooth_noise(xy: np.ndarray, rng_seed: int, scale_m: float, amplitude: float, octaves: int = 4) -> np.ndarray:
+    """``(N,)`` smooth pseudo-random field ``1 + amplitude * noise(xy / scale_m)``, noise in [-1, 1].
+
+    A sum of randomly oriented sinusoids (seeded): continuous, so tinted meshes show no seams.
+
+    >>> t = smooth_noise(np.array([[0.0, 0.0], [0.1, 0.0], [50.0, 20.0]]), 0, 10.0, 0.05)
+    >>> bool(abs(t[0] - t[1]) < 0.01 and np.all(np.abs(t - 1) <= 0.05))
+    True
+    """
+    rng = np.random.default_rng(rng_seed)
+    p = np.asarray(xy, dtype=np.float64)[:, :2] / scale_m
+    total = np.zeros(len(p))
+    weight = 0.0
+    for k in range(octaves):
+        for _ in range(3):
+            ang = rng.uniform(0, 2 * np.pi)
+            freq = 2.0 ** k * rng.uniform(0.7, 1.3)
+            total += np.sin(freq * (p[:, 0] * np.cos(ang) + p[:, 1] * np.sin(ang)) + rng.uniform(0, 2 * np.pi)) / 2.0 ** k
+            weight += 1.0 / 2.0 ** k
+    return 1.0 + amplitude * total / weight
+
+
 def cylinder_mesh(radius: float, height: float, sections: int = 8) -> MeshArrays:
     """A closed cylinder along +z from ``z = 0`` to ``height``, centred on the z axis."""
     cyl = trimesh.creation.cylinder(radius=radius, height=height, sections=sections)
@@ -278,11 +359,14 @@ class Part:
         name: what it is (``"road"``, ``"lane_marking"``, ``"building_03"``, ...).
         mesh: the triangles, world frame (x east, y north, z up, metres).
         material: render colour and LiDAR reflectivity of every triangle.
+        tint: optional ``(V,)`` per-vertex brightness factor on the material colour (worn asphalt,
+            patchy grass); ``None`` is 1 everywhere.
     """
 
     name: str
     mesh: trimesh.Trimesh
     material: Material
+    tint: np.ndarray | None = None
 
 
 class PartCollector:
@@ -290,9 +374,10 @@ class PartCollector:
 
     def __init__(self) -> None:
         self._groups: dict[tuple[str, str], list[MeshArrays]] = defaultdict(list)
+        self._tints: dict[tuple[str, str], list[np.ndarray | None]] = defaultdict(list)
         self._materials: dict[tuple[str, str], Material] = {}
 
-    def add(self, name: str, material: Material, mesh: MeshArrays) -> None:
+    def add(self, name: str, material: Material, mesh: MeshArrays, tint: np.ndarray | None = None) -> None:
         if len(mesh[1]) == 0:
             return
         key = (name, material.name)
@@ -300,10 +385,15 @@ class PartCollector:
         if prev != material:
             raise ValueError(f"part {name!r}: two different materials named {material.name!r}")
         self._groups[key].append(mesh)
+        self._tints[key].append(tint)
 
     def parts(self) -> list[Part]:
         out = []
         for key, meshes in self._groups.items():
             v, f = concat(meshes)
-            out.append(Part(key[0], trimesh.Trimesh(v, f, process=False), self._materials[key]))
+            tints = self._tints[key]
+            tint = None
+            if any(t is not None for t in tints):
+                tint = np.concatenate([np.ones(len(m[0])) if t is None else t for m, t in zip(meshes, tints)])
+            out.append(Part(key[0], trimesh.Trimesh(v, f, process=False), self._materials[key], tint))
         return out

@@ -21,6 +21,9 @@ from roadside.scene.meshkit import (
     ribbon_mesh,
     sub_polyline,
     polyline_length,
+    densify,
+    smooth_noise,
+    star_polygon_mesh,
 )
 
 PAINT_Z = 0.01
@@ -60,11 +63,18 @@ def _away_from_junction(shape: np.ndarray, incoming: bool) -> np.ndarray:
     return shape[::-1] if incoming else shape
 
 
-def add_road(col: PartCollector, layout: RoadLayout, extent_m: float) -> None:
-    """Asphalt of every vehicle lane (extended) and of the junction."""
+def asphalt_tint(xy: np.ndarray, seed: int) -> np.ndarray:
+    """Worn, patched asphalt: a smooth brightness field around 1 (+-11 %) over the road, ``(N,)``."""
+    return smooth_noise(xy, seed, scale_m=12.0, amplitude=0.11, octaves=3)
+
+
+def add_road(col: PartCollector, layout: RoadLayout, extent_m: float, seed: int) -> None:
+    """Asphalt of every vehicle lane (extended, in 3 m pieces so its wear can vary) and of the junction."""
     for lane in layout.vehicle_lanes:
-        col.add("road", mat.ASPHALT, ribbon_mesh(extended_shape(lane, layout, extent_m), lane.width, 0.0))
-    col.add("road", mat.ASPHALT, polygon_mesh(layout.junction_shape, 0.0))
+        mesh = ribbon_mesh(densify(extended_shape(lane, layout, extent_m), 3.0), lane.width, 0.0)
+        col.add("road", mat.ASPHALT, mesh, tint=asphalt_tint(mesh[0], seed))
+    mesh = star_polygon_mesh(layout.junction_shape, 0.0, step_m=3.0)
+    col.add("road", mat.ASPHALT, mesh, tint=asphalt_tint(mesh[0], seed))
 
 
 def add_markings(col: PartCollector, layout: RoadLayout, extent_m: float) -> None:
@@ -94,6 +104,8 @@ def add_markings(col: PartCollector, layout: RoadLayout, extent_m: float) -> Non
                         ribbon_mesh(shape, EDGE_LINE_WIDTH_M, PAINT_Z, -side * (lane.width / 2 - 0.3)))
         if incoming:
             _add_stop_line(col, lanes)
+            for lane in lanes:
+                _add_arrows(col, lane)
     for crossing in layout.crossings:
         _add_zebra(col, crossing)
 
@@ -108,6 +120,33 @@ def _add_stop_line(col: PartCollector, lanes: list[Lane]) -> None:
     a0, a1 = along - STOP_LINE_WIDTH_M / 2, along + STOP_LINE_WIDTH_M / 2
     corners = [a0 * t + right * n, a1 * t + right * n, a1 * t + left * n, a0 * t + left * n]
     col.add("stop_line", mat.LANE_PAINT, quad_mesh(np.column_stack([corners, np.full(4, PAINT_Z)])))
+
+
+#: Arrow glyphs in (forward, left) metres around the glyph centre: the shaft and one head per turn
+#: (about the size of European 5 m lane arrows).
+_SHAFT = np.array([[-3.0, -0.15], [0.8, -0.15], [0.8, 0.15], [-3.0, 0.15]])
+_HEADS = {
+    "s": [np.array([[0.7, -0.15], [0.8, -0.15], [0.8, 0.15], [0.7, 0.15]]),
+          np.array([[0.8, -0.5], [2.4, 0.0], [0.8, 0.5]])],
+    "l": [np.array([[-1.0, -0.1], [-0.55, -0.15], [0.35, 0.75], [0.05, 1.05]]),
+          np.array([[-0.25, 1.55], [0.85, 0.55], [-0.45, 0.4]])],
+    "r": [np.array([[-1.0, 0.1], [0.05, -1.05], [0.35, -0.75], [-0.55, 0.15]]),
+          np.array([[-0.25, -1.55], [-0.45, -0.4], [0.85, -0.55]])],
+}
+
+
+def _add_arrows(col: PartCollector, lane: Lane, before_m: float = 9.0) -> None:
+    """Turn arrows painted ``before_m`` before the lane's end for the directions SUMO connects it to."""
+    turns = [d for d in ("l", "s", "r") if d in lane.turns]
+    if not turns:
+        return
+    t = lane.direction
+    n = np.array([-t[1], t[0]])
+    centre = lane.shape[-1] - t * before_m
+    pieces = [_SHAFT] + [piece for d in turns for piece in _HEADS[d]]
+    for poly in pieces:
+        xy = centre + poly[:, :1] * t + poly[:, 1:] * n
+        col.add("lane_arrows", mat.LANE_PAINT, polygon_mesh(xy, PAINT_Z))
 
 
 def _add_zebra(col: PartCollector, crossing: Lane, stripe_m: float = 0.5, period_m: float = 1.0) -> None:

@@ -24,7 +24,7 @@ from functools import lru_cache
 import numpy as np
 import trimesh
 
-from roadside.geometry import rotation_z
+from roadside.geometry import box_corners, rotation_z
 from roadside.scene import materials as mat
 from roadside.scene.materials import Material
 from roadside.scene.meshkit import MeshArrays, box_mesh, clean_ring, concat, triangulate_polygon
@@ -448,6 +448,34 @@ def pose_vehicles(states: "VehicleStates") -> PosedVehicles:  # noqa: F821
         offset += len(m.vertices)
     return PosedVehicles(np.concatenate(verts), np.concatenate(faces), np.concatenate(norms), np.concatenate(cols),
                          np.concatenate(refl), np.concatenate(inst))
+
+
+def shadow_mesh(boxes: np.ndarray, sun_direction: np.ndarray, z: float = 0.012,
+                height_scale: float = 0.85) -> tuple[np.ndarray, np.ndarray]:
+    """Sun shadows of ``(N, 7)`` world boxes on the road, for the cameras only (the LiDAR has no sun).
+
+    Each shadow is the footprint swept along the sun's ground offset ``-h * s_xy / s_z`` (``s`` the
+    unit direction towards the sun): the footprint, its offset copy and the four swept edges,
+    12 upward-facing triangles per vehicle, ``z`` metres above the road.
+
+    Returns ``(N * 24, 3)`` float32 vertices and ``(N * 12, 3)`` int32 faces.
+    """
+    boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 7)
+    n = len(boxes)
+    c = box_corners(boxes)[:, :4, :2]  # (N, 4, 2) bottom face
+    s = np.asarray(sun_direction, dtype=np.float64)
+    d = -(s[:2] / max(s[2], 0.05))[None, :] * (boxes[:, 5:6] * height_scale)  # (N, 2)
+    shifted = c + d[:, None, :]
+    nxt = np.roll(np.arange(4), -1)
+    quads = np.concatenate([c[:, None], shifted[:, None],
+                            np.stack([c, c[:, nxt], shifted[:, nxt], shifted], 2)], 1)  # (N, 6, 4, 2)
+    x, y = quads[..., 0], quads[..., 1]
+    area = np.sum(x * np.roll(y, -1, -1) - np.roll(x, -1, -1) * y, -1)
+    quads = np.where((area < 0)[..., None, None], quads[..., ::-1, :], quads)  # all counter-clockwise
+    verts = np.concatenate([quads.reshape(-1, 2), np.full((n * 24, 1), z)], 1).astype(np.float32)
+    base = 4 * np.arange(n * 6)[:, None]
+    faces = np.concatenate([base + [0, 1, 2], base + [0, 2, 3]]).astype(np.int32)
+    return verts, faces
 
 
 def default_colors(track_ids: np.ndarray) -> np.ndarray:

@@ -83,7 +83,10 @@ class World:
             verts.append(np.asarray(m.vertices, dtype=np.float32))
             faces.append(np.asarray(m.faces, dtype=np.int64) + offset)
             normals.append(np.asarray(m.vertex_normals, dtype=np.float32))
-            colors.append(np.broadcast_to(np.asarray(part.material.color, dtype=np.float32), (len(m.vertices), 3)))
+            rgb = np.broadcast_to(np.asarray(part.material.color, dtype=np.float32), (len(m.vertices), 3))
+            if part.tint is not None:
+                rgb = np.clip(rgb * np.asarray(part.tint, dtype=np.float32)[:, None], 0.0, 1.0)
+            colors.append(rgb)
             refl.append(np.full(len(m.faces), part.material.reflectivity, dtype=np.float32))
             part_ids.append(np.full(len(m.faces), i, dtype=np.int32))
             offset += len(m.vertices)
@@ -124,11 +127,11 @@ def build_world(net_file: str | Path, traffic: TrafficConfig, seed: int, style: 
     extent = max(far, traffic.arm_length_m) + style.margin_m
     rng = np.random.default_rng(seed)
     col = PartCollector()
-    roads.add_road(col, layout, extent)
+    roads.add_road(col, layout, extent, seed)
     roads.add_markings(col, layout, extent)
     roads.add_sidewalks(col, layout, extent)
     corner_blocks = blocks.corner_blocks(layout, extent)
-    blocks.add_lawns(col, corner_blocks)
+    blocks.add_lawns(col, corner_blocks, seed)
     footprints = blocks.add_buildings(col, corner_blocks, style.blocks, rng)
     if style.trees:
         blocks.add_trees(col, corner_blocks, style.blocks, rng, footprints)

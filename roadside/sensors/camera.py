@@ -25,7 +25,8 @@ from OpenGL import GL
 
 from roadside.config import RigConfig
 from roadside.rig import camera_intrinsics, camera_to_world
-from roadside.scene.vehicles import PosedVehicles, pose_vehicles
+from roadside.scene.materials import ASPHALT
+from roadside.scene.vehicles import PosedVehicles, pose_vehicles, shadow_mesh
 from roadside.scene.world import World
 from roadside.sensors.gl import offscreen_context, pyrender
 from roadside.sim.state import VehicleStates
@@ -49,6 +50,8 @@ class Lighting:
     ground: float = 0.18
     sky_zenith: tuple[float, float, float] = (0.42, 0.60, 0.86)
     sky_horizon: tuple[float, float, float] = (0.80, 0.86, 0.92)
+    haze_m: float = 900.0  # aerial perspective: colours fade to the horizon by 1 - exp(-d / haze_m)
+    shadows: bool = True
 
     @property
     def sun_direction(self) -> np.ndarray:
@@ -56,17 +59,27 @@ class Lighting:
         return np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
 
 
-def bake_lighting(normals: np.ndarray, colors: np.ndarray, lighting: Lighting) -> np.ndarray:
+def bake_lighting(normals: np.ndarray, colors: np.ndarray, lighting: Lighting, positions: np.ndarray | None = None,
+                  eye: np.ndarray | None = None, sun: bool | np.ndarray = True) -> np.ndarray:
     """``(V, 4)`` float32 RGBA: ``(V, 3)`` albedo ``colors`` lit for ``(V, 3)`` unit ``normals`` (world frame).
+
+    With ``positions`` (V, 3) and the ``eye`` (3,) the cameras look from, colours fade towards the
+    horizon haze with distance. ``sun=False`` lights by sky and ground only (surfaces in shadow).
 
     >>> bake_lighting(np.array([[0.0, 0.0, 1.0]]), np.ones((1, 3)), Lighting(sun=0.0, sky=0.5, ground=0.2))
     array([[0.5, 0.5, 0.5, 1. ]], dtype=float32)
     """
     n = np.asarray(normals, dtype=np.float32)
     nz = n[:, 2:3]
-    light = (lighting.sky * (0.5 + 0.5 * nz) + lighting.ground * (0.5 - 0.5 * nz)
-             + lighting.sun * np.clip(n @ lighting.sun_direction.astype(np.float32), 0.0, None)[:, None])
-    rgb = np.clip(np.asarray(colors, dtype=np.float32) * light, 0.0, 1.0)
+    light = lighting.sky * (0.5 + 0.5 * nz) + lighting.ground * (0.5 - 0.5 * nz)
+    if sun is not False:
+        light = light + lighting.sun * np.clip(n @ lighting.sun_direction.astype(np.float32), 0.0, None)[:, None]
+    rgb = np.asarray(colors, dtype=np.float32) * light
+    if positions is not None and eye is not None:
+        dist = np.linalg.norm(np.asarray(positions, dtype=np.float32) - np.asarray(eye, dtype=np.float32), axis=1)
+        fade = (1.0 - np.exp(-dist / np.float32(lighting.haze_m)))[:, None]
+        rgb = rgb * (1.0 - fade) + np.asarray(lighting.sky_horizon, dtype=np.float32) * fade
+    rgb = np.clip(rgb, 0.0, 1.0)
     return np.concatenate([rgb, np.ones((len(rgb), 1), dtype=np.float32)], 1)
 
 
@@ -200,7 +213,8 @@ class CameraRenderer:
         k_int = camera_intrinsics(cam)
         self._poses = [camera_to_world(rig, i) @ CV_TO_GL for i in range(rig.num_cameras)]
         arrays = world.arrays()
-        rgba = bake_lighting(arrays.vertex_normals, arrays.vertex_colors, lighting)
+        self._eye = np.array([*rig.pole_xy_m, rig.height_m])
+        rgba = bake_lighting(arrays.vertex_normals, arrays.vertex_colors, lighting, arrays.vertices, self._eye)
         # one static mesh per camera: the world's triangles that can touch its view, nearest first
         self._static_nodes = []
         for i in range(rig.num_cameras):
@@ -226,15 +240,30 @@ class CameraRenderer:
         self._flags = pyrender.RenderFlags.FLAT | pyrender.RenderFlags.OFFSCREEN
 
     # ------------------------------------------------------------------ frame
-    def set_vehicles(self, vehicles: VehicleStates | PosedVehicles) -> None:
-        """Replace the vehicles of the scene (one primitive for all of them)."""
-        posed = vehicles if isinstance(vehicles, PosedVehicles) else pose_vehicles(vehicles)
+    def set_vehicles(self, vehicles: VehicleStates | PosedVehicles, boxes: np.ndarray | None = None) -> None:
+        """Replace the vehicles of the scene (one primitive for all of them, with their shadows).
+
+        ``boxes`` (N, 7) cast the shadows when ``vehicles`` are already posed; from
+        ``VehicleStates`` they are taken from the states.
+        """
+        if isinstance(vehicles, PosedVehicles):
+            posed = vehicles
+        else:
+            posed, boxes = pose_vehicles(vehicles), vehicles.boxes
         if self._vehicle_node is not None:
             self._scene.remove_node(self._vehicle_node)
             self._vehicle_node = None
         if len(posed):
-            rgba = bake_lighting(posed.vertex_normals, posed.vertex_colors, self.lighting)
-            self._vehicle_node = self._scene.add(_mesh(posed.vertices, posed.faces, rgba), name="vehicles")
+            verts, faces = posed.vertices, posed.faces
+            rgba = bake_lighting(posed.vertex_normals, posed.vertex_colors, self.lighting, verts, self._eye)
+            if self.lighting.shadows and boxes is not None:
+                sv, sf = shadow_mesh(boxes, self.lighting.sun_direction)
+                shade = bake_lighting(np.tile([[0.0, 0.0, 1.0]], (len(sv), 1)), np.tile([ASPHALT.color], (len(sv), 1)),
+                                      self.lighting, sv, self._eye, sun=False)
+                faces = np.concatenate([faces, sf + len(verts)])
+                verts = np.concatenate([verts, sv])
+                rgba = np.concatenate([rgba, shade])
+            self._vehicle_node = self._scene.add(_mesh(verts, faces, rgba), name="vehicles")
             self._vehicle_node.draw_order = 0
 
     def render_view(self, k: int, depth_only: bool = False) -> tuple[np.ndarray | None, np.ndarray]:
@@ -248,14 +277,14 @@ class CameraRenderer:
         color, zbuf = self._renderer.render(self._scene, flags)
         return (None if color is None else color[::-1, :, :3]), self._linear_depth(zbuf[::-1])
 
-    def render(self, vehicles: VehicleStates | PosedVehicles) -> tuple[np.ndarray, np.ndarray]:
+    def render(self, vehicles: VehicleStates | PosedVehicles, boxes: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """All cameras for one frame.
 
         Returns:
             ``rgb`` ``(K, H, W, 3)`` uint8 and ``depth`` ``(K, H, W)`` float32 metres along each
             camera's optical axis (0 where sky).
         """
-        self.set_vehicles(vehicles)
+        self.set_vehicles(vehicles, boxes)
         rgb = np.empty((self.rig.num_cameras, self.height, self.width, 3), dtype=np.uint8)
         depth = np.empty((self.rig.num_cameras, self.height, self.width), dtype=np.float32)
         for k in range(self.rig.num_cameras):

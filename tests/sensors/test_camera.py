@@ -120,7 +120,7 @@ def test_vehicle_in_front_of_camera_2_is_where_the_calibration_projects_it(rende
     renderer.set_vehicles(VehicleStates.empty())
     _, empty = renderer.render_view(2)
     rgb, d = renderer.render(states)
-    mask = np.abs(d[2] - empty) > 0.05
+    mask = np.abs(d[2] - empty) > 0.15  # not the shadow, 12 mm above the road
     rows, cols = np.nonzero(mask)
     left, top, right, bottom = bbox[0]
     assert cols.min() >= left - 1 and cols.max() <= right + 1 and rows.min() >= top - 1 and rows.max() <= bottom + 1
