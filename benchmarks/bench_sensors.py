@@ -65,27 +65,32 @@ def main() -> None:
     wall0 = time.perf_counter()
     for states in frames:
         posed = t("pose_vehicles", pose_vehicles, states)
-        t("camera_upload", cams.set_vehicles, posed)
-        for k in range(rig.num_cameras):
-            t(f"camera_{k}", cams.render_view, k)
-        hits = t("lidar_cast", lidar.cast, posed)
+        t("cameras_all", cams.render, posed, states.boxes)  # upload + 4 views + read-back + depth
+        hits = t("lidar_cast", lidar.cast, states)  # per-model path (cached scenes, candidate rays)
         t("lidar_model", lidar.measure, hits, rng)
     total_s = time.perf_counter() - wall0
+    # the parts of the camera stage, and each camera on its own (one view per draw and read-back)
+    for states in frames[: max(3, args.frames // 3)]:
+        posed = pose_vehicles(states)
+        t("camera_upload", cams.set_vehicles, posed, states.boxes)
+        for k in range(rig.num_cameras):
+            t(f"camera_{k}_alone", cams.render_view, k)
     cams.close()
 
     med = {k: round(float(np.median(v)), 2) for k, v in t.wall.items()}
     cpu = {k: round(float(np.median(v)), 2) for k, v in t.cpu.items()}
-    cameras = round(sum(med[f"camera_{k}"] for k in range(rig.num_cameras)), 2)
+    cameras = med["cameras_all"]
     lidar_ms = round(med["lidar_cast"] + med["lidar_model"], 2)
     n_veh = int(np.median([len(f) for f in frames]))
     print(f"world: {world.num_triangles} triangles; {n_veh} vehicles per frame; {args.frames} frames")
     for k in med:
-        print(f"  {k:15s} {med[k]:8.2f} ms wall  {cpu[k]:8.2f} ms cpu")
-    print(f"  {'cameras (4)':15s} {cameras:8.2f} ms   lidar {lidar_ms:.2f} ms")
+        print(f"  {k:16s} {med[k]:8.2f} ms wall  {cpu[k]:8.2f} ms cpu")
+    print(f"  {'cameras (4)':15s} {cameras:8.2f} ms   lidar {lidar_ms:.2f} ms   "
+          f"sensors {args.frames / total_s:.1f} frames/s")
     result = {
         "frames": args.frames, "vehicles": n_veh, "world_triangles": world.num_triangles,
         "sensor_fps": round(args.frames / total_s, 2),
-        "stages_ms": {**med, "cameras_total": cameras, "lidar_total": lidar_ms},
+        "stages_ms": {**med, "lidar_total": lidar_ms},
         "cpu_ms": cpu,
         "setup_ms": {k: round(v[0], 1) for k, v in setup.wall.items()},
     }

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import zlib
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 import numpy as np
 import trimesh
@@ -67,7 +67,7 @@ class VehicleModel:
     vertex_material: np.ndarray
     face_material: np.ndarray
 
-    @property
+    @cached_property
     def face_reflectivity(self) -> np.ndarray:
         """``(F,)`` float32 LiDAR reflectivity of every face."""
         refl = np.array([m.reflectivity for m in VEHICLE_MATERIALS], dtype=np.float32)
@@ -136,15 +136,21 @@ def _loft(bottom: tuple[float, float, float, float], top: tuple[float, float, fl
     }
 
 
-def _wheel(x: float, side: float, radius: float, width: float, half_w: float) -> list[tuple[MeshArrays, int]]:
-    """Tyre (and rim) of one wheel at axle position ``x`` on ``side`` (+1 left), outer face at ``half_w``."""
-    out = []
-    for r, w0, w1, material in ((radius, half_w - width, half_w - 0.012, TYRE), (radius * 0.62, half_w - 0.04, half_w, RIM)):
-        cyl = trimesh.creation.cylinder(radius=r, height=w1 - w0, sections=12)
-        v = np.asarray(cyl.vertices)[:, [0, 2, 1]] * [1.0, -1.0, 1.0]  # axis along y, winding kept
-        v = v + [x, side * (w0 + w1) / 2, radius]
-        out.append(((v, np.asarray(cyl.faces, dtype=np.int64)), material))
-    return out
+def _wheel(x: float, side: float, radius: float, width: float, half_w: float, sections: int = 10
+           ) -> list[tuple[MeshArrays, int]]:
+    """One wheel at axle position ``x`` on ``side`` (+1 left): a ``sections``-sided tyre whose outer
+    face is 12 mm inside ``half_w`` and a flat rim disc exactly at ``half_w`` (44 triangles)."""
+    ang = np.linspace(0.0, 2 * np.pi, sections, endpoint=False) - np.pi / 2  # a vertex at the bottom (z = 0)
+    ring = np.column_stack([x + radius * np.cos(ang), radius + radius * np.sin(ang)])  # (x, z), ccw
+    w0, w1 = half_w - width, half_w - 0.012
+    tv, tf = _profile_prism(ring, (w1 - w0) / 2)
+    tyre = (tv + [0.0, side * (w0 + w1) / 2, 0.0], tf)
+    rim_ring = np.column_stack([x + 0.6 * radius * np.cos(ang), radius + 0.6 * radius * np.sin(ang)])
+    tri = triangulate_polygon(rim_ring)
+    rim_v = np.column_stack([rim_ring[:, 0], np.full(sections, side * half_w), rim_ring[:, 1]])
+    # seen from +y the (x, z) ring runs clockwise: flip it for the left side so the disc faces out
+    rim = (rim_v, tri[:, ::-1] if side > 0 else tri)
+    return [(tyre, TYRE), (rim, RIM)]
 
 
 def _lights_and_plates(bld: _Builder, L: float, half_w: float, z_light: float, z_plate: float) -> None:
@@ -252,7 +258,7 @@ def _truck(l: float, w: float, h: float) -> _Builder:
         axles.append(-L + 0.22 * l + 1.35)
     for x in axles:
         for side in (-1.0, 1.0):
-            for mesh, m in _wheel(x, side, r, 0.30, hw - 0.01):
+            for mesh, m in _wheel(x, side, r, 0.30, hw):
                 bld.add(mesh, m)
     _bumpers(bld, L, body_hw, 0.55, 0.3, rear=False)
     _lights_and_plates(bld, L, body_hw, 0.85, 0.5)
@@ -450,13 +456,14 @@ def pose_vehicles(states: "VehicleStates") -> PosedVehicles:  # noqa: F821
                          np.concatenate(refl), np.concatenate(inst))
 
 
-def shadow_mesh(boxes: np.ndarray, sun_direction: np.ndarray, z: float = 0.012,
+def shadow_mesh(boxes: np.ndarray, sun_direction: np.ndarray, z: float = 0.005,
                 height_scale: float = 0.85) -> tuple[np.ndarray, np.ndarray]:
     """Sun shadows of ``(N, 7)`` world boxes on the road, for the cameras only (the LiDAR has no sun).
 
     Each shadow is the footprint swept along the sun's ground offset ``-h * s_xy / s_z`` (``s`` the
     unit direction towards the sun): the footprint, its offset copy and the four swept edges,
-    12 upward-facing triangles per vehicle, ``z`` metres above the road.
+    12 upward-facing triangles per vehicle, ``z`` metres above the road (under the paint, which
+    stays bright: a lesser artefact than lines vanishing under shadows).
 
     Returns ``(N * 24, 3)`` float32 vertices and ``(N * 12, 3)`` int32 faces.
     """

@@ -1,15 +1,19 @@
 """The rig's four cameras: offscreen pyrender (EGL) renders of the world and the posed vehicles.
 
-Speed is the design constraint (Mesa's llvmpipe software rasteriser on two cores, four 640x480
-views per frame), and pyrender's per-draw Python overhead is about a millisecond, so:
+Speed is the design constraint: Mesa's llvmpipe rasterises in software on two cores, its vertex
+stage is single-threaded, and pyrender spends about a millisecond of Python per draw call. So:
 
-* the whole static world is **one** primitive (one draw call), uploaded once and kept resident;
-* all vehicles of a frame are **one** primitive, re-uploaded per frame (a few thousand vertices;
-  far cheaper than a draw call per vehicle and part);
-* lighting (sun, sky and ground ambient, Lambert) is **baked** into vertex colours and drawn with
-  pyrender's ``FLAT`` shader: no per-pixel PBR, no shadow passes;
-* back faces are culled (every mesh is wound outward), no multisampling, the camera node is moved
-  between the four views and one renderer is reused for everything.
+* lighting (sun, sky and ground ambient, Lambert, distance haze) is **baked** into vertex colours
+  and drawn with pyrender's ``FLAT`` shader: no per-pixel PBR, no shadow-map passes;
+* the static world is **one** primitive uploaded once; for each camera it holds an index range of
+  only the triangles that camera can see at all: first those inside its frustum, then only those
+  that win at least one pixel in an ID render of the empty world (vehicles only ever hide static
+  triangles, never reveal them, so the pruned world renders the same pixels), nearest first;
+* all vehicles of a frame (and their sun shadows) are **one** primitive uploaded per frame, with an
+  index range per camera of the vehicles inside its frustum;
+* the four views are drawn into the tiles of one single-sample framebuffer (pyrender's offscreen
+  path always multisamples 4x) and read back once, as RGBA bytes and 32-bit depth, the formats
+  llvmpipe copies without conversion.
 
 Pixel convention: KITTI/OpenCV put pixel centres at integer coordinates, OpenGL at half-integers;
 the principal point is shifted by half a pixel so a point projecting (Eq. 5) to ``(u, v)`` lands in
@@ -18,12 +22,14 @@ pixel ``(round(u), round(v))``.
 
 from __future__ import annotations
 
+import ctypes
 from dataclasses import dataclass
 
 import numpy as np
 from OpenGL import GL
 
 from roadside.config import RigConfig
+from roadside.geometry import box_corners
 from roadside.rig import camera_intrinsics, camera_to_world
 from roadside.scene.materials import ASPHALT
 from roadside.scene.vehicles import PosedVehicles, pose_vehicles, shadow_mesh
@@ -98,14 +104,21 @@ def sky_dome(lighting: Lighting, radius: float, centre: np.ndarray, segments: in
             c, d = a + segments, b + segments
             faces += [[a, c, b], [b, c, d]]  # wound to face the centre
     rgba = np.concatenate([colors, np.ones((len(colors), 1))], 1).astype(np.float32)
-    prim = pyrender.Primitive(positions=(verts * radius + centre).astype(np.float32), color_0=rgba,
-                              indices=np.array(faces, dtype=np.uint32), mode=pyrender.constants.GLTF.TRIANGLES,
-                              material=_WHITE)
-    return pyrender.Mesh([prim])
+    return _mesh(verts * radius + centre, np.array(faces), rgba)
 
 
-_WHITE = pyrender.MetallicRoughnessMaterial(baseColorFactor=(1.0, 1.0, 1.0, 1.0), metallicFactor=0.0,
-                                            roughnessFactor=1.0)
+
+
+def frustum_outside(points: np.ndarray, cam_to_world: np.ndarray, intrinsics: np.ndarray, width: int, height: int,
+                    znear: float) -> np.ndarray:
+    """``(..., 5)`` bool: is each ``(..., 3)`` world point outside each plane of a camera's frustum
+    (near, right, left, bottom, top; a one-pixel margin around the image)?"""
+    world_to_cam = np.linalg.inv(cam_to_world)
+    p = np.asarray(points, dtype=np.float64) @ world_to_cam[:3, :3].T + world_to_cam[:3, 3]
+    x, y, z = p[..., 0], p[..., 1], p[..., 2]
+    f, cx, cy = intrinsics[0, 0], intrinsics[0, 2], intrinsics[1, 2]
+    return np.stack([z < znear, x * f > (width - cx + 1) * z, x * f < -(cx + 1) * z,
+                     y * f > (height - cy + 1) * z, y * f < -(cy + 1) * z], -1)
 
 
 def frustum_faces(vertices: np.ndarray, faces: np.ndarray, cam_to_world: np.ndarray, intrinsics: np.ndarray,
@@ -113,33 +126,49 @@ def frustum_faces(vertices: np.ndarray, faces: np.ndarray, cam_to_world: np.ndar
     """The ``faces`` (F, 3) that may be seen by a camera, nearest to it first.
 
     A face is dropped only when all three ``vertices`` (V, 3, world) lie outside the same plane of
-    the view frustum (behind the near plane, or beyond one image border), so nothing visible is
-    lost. The rest are ordered by their centroids' distance from the camera, so the depth test
-    rejects the fragments of hidden faces before they are shaded.
+    the view frustum, so nothing visible is lost. The rest are ordered by their centroids'
+    distance from the camera, so the depth test rejects hidden fragments early.
     """
-    world_to_cam = np.linalg.inv(cam_to_world)
-    p = vertices.astype(np.float64) @ world_to_cam[:3, :3].T + world_to_cam[:3, 3]
-    x, y, z = p[:, 0], p[:, 1], p[:, 2]
-    f, cx, cy = intrinsics[0, 0], intrinsics[0, 2], intrinsics[1, 2]
-    outside = np.stack([z < znear, x * f > (width - cx + 1) * z, x * f < -(cx + 1) * z,
-                        y * f > (height - cy + 1) * z, y * f < -(cy + 1) * z], 1)  # (V, 5)
-    culled = np.all(outside[faces], axis=1).any(axis=1)
-    kept = faces[~culled]
-    dist = np.linalg.norm(p[kept].mean(axis=1), axis=1)
+    outside = frustum_outside(vertices, cam_to_world, intrinsics, width, height, znear)  # (V, 5)
+    kept = faces[~np.all(outside[faces], axis=1).any(axis=1)]
+    eye = cam_to_world[:3, 3]
+    dist = np.linalg.norm(vertices[kept].mean(axis=1) - eye, axis=1)
     return kept[np.argsort(dist, kind="stable")]
 
 
-def _mesh(vertices: np.ndarray, faces: np.ndarray, rgba: np.ndarray) -> pyrender.Mesh:
-    prim = pyrender.Primitive(positions=np.ascontiguousarray(vertices, dtype=np.float32),
+_WHITE = pyrender.MetallicRoughnessMaterial(baseColorFactor=(1.0, 1.0, 1.0, 1.0), metallicFactor=0.0,
+                                            roughnessFactor=1.0)
+
+
+def _primitive(vertices: np.ndarray, faces: np.ndarray, rgba: np.ndarray) -> pyrender.Primitive:
+    return pyrender.Primitive(positions=np.ascontiguousarray(vertices, dtype=np.float32),
                               color_0=np.ascontiguousarray(rgba, dtype=np.float32),
                               indices=np.ascontiguousarray(faces, dtype=np.uint32),
                               mode=pyrender.constants.GLTF.TRIANGLES, material=_WHITE)
-    return pyrender.Mesh([prim])
 
 
-class _SingleSampleRenderer(pyrender.Renderer):
-    """pyrender's renderer with a single-sample framebuffer (its offscreen path always uses 4x MSAA,
-    which doubles the raster cost on a software rasteriser) and a float32 depth read-back."""
+def _mesh(vertices: np.ndarray, faces: np.ndarray, rgba: np.ndarray) -> pyrender.Mesh:
+    return pyrender.Mesh([_primitive(vertices, faces, rgba)])
+
+
+@dataclass
+class _Batch:
+    """A primitive and, per camera, the ``(first_face, num_faces)`` range of its index buffer to draw."""
+
+    mesh: pyrender.Mesh
+    ranges: list[tuple[int, int]]
+
+
+def _batch(vertices: np.ndarray, rgba: np.ndarray, face_lists: list[np.ndarray]) -> _Batch:
+    """One primitive whose index buffer is the cameras' face lists one after the other."""
+    starts = np.cumsum([0] + [len(f) for f in face_lists])
+    faces = np.concatenate(face_lists) if face_lists else np.zeros((0, 3), dtype=np.int64)
+    return _Batch(_mesh(vertices, faces, rgba), [(int(a), int(b - a)) for a, b in zip(starts[:-1], starts[1:])])
+
+
+class _TileRenderer(pyrender.Renderer):
+    """pyrender's renderer, drawing index ranges of primitives into the tiles of one single-sample
+    framebuffer, with one read-back of the whole buffer."""
 
     def _configure_main_framebuffer(self) -> None:
         if self._main_fb is not None and self._main_fb_dims == (self.viewport_width, self.viewport_height):
@@ -154,7 +183,7 @@ class _SingleSampleRenderer(pyrender.Renderer):
         GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, self._main_fb)
         GL.glFramebufferRenderbuffer(GL.GL_DRAW_FRAMEBUFFER, GL.GL_COLOR_ATTACHMENT0, GL.GL_RENDERBUFFER, self._main_cb)
         GL.glFramebufferRenderbuffer(GL.GL_DRAW_FRAMEBUFFER, GL.GL_DEPTH_ATTACHMENT, GL.GL_RENDERBUFFER, self._main_db)
-        # the forward pass draws into _main_fb_ms: point it at the single-sample buffer
+        # pyrender's own passes draw into _main_fb_ms: point it at the single-sample buffer
         self._main_fb_ms, self._main_cb_ms, self._main_db_ms = self._main_fb, self._main_cb, self._main_db
         self._main_fb_dims = (self.viewport_width, self.viewport_height)
 
@@ -167,8 +196,6 @@ class _SingleSampleRenderer(pyrender.Renderer):
         self._main_fb_dims = (None, None)
 
     def _read_main_framebuffer(self, scene: pyrender.Scene, flags: int):
-        # RGBA bytes and 32-bit unsigned depth are the formats llvmpipe copies without conversion
-        # (RGB and float depth take 3-7x longer to read back).
         width, height = self._main_fb_dims
         GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, self._main_fb)
         depth = np.frombuffer(GL.glReadPixels(0, 0, width, height, GL.GL_DEPTH_COMPONENT, GL.GL_UNSIGNED_INT),
@@ -179,11 +206,58 @@ class _SingleSampleRenderer(pyrender.Renderer):
                                   dtype=np.uint8).reshape(height, width, 4)
         return color, depth
 
-    def _sorted_mesh_nodes(self, scene: pyrender.Scene) -> list:
-        # pyrender sorts back to front by node position (all ours sit at the origin); draw in the
-        # order the nodes were given a ``draw_order`` instead: near things first, so the depth
-        # test rejects hidden fragments early.
-        return sorted((n for n in scene.mesh_nodes if n.mesh.is_visible), key=lambda n: getattr(n, "draw_order", 0))
+    def render_tiles(self, scene: pyrender.Scene, tiles: list, width: int, height: int, flags: int,
+                     clear: tuple[float, float, float, float]):
+        """Draw views into tiles of the framebuffer and read the whole buffer back.
+
+        Args:
+            scene: holds the meshes (uploaded on first use) and the camera (its projection).
+            tiles: per view ``(x0, y0, camera_pose, draws)``: the tile's lower-left corner (GL window
+                coordinates), the OpenGL camera pose, and ``(mesh, first_face, num_faces)`` draws.
+            width, height: the tile size.
+            flags: pyrender render flags (``FLAT``, optionally ``DEPTH_ONLY``).
+            clear: background colour.
+
+        Returns:
+            RGBA uint8 (None with ``DEPTH_ONLY``) and uint32 depth of the whole buffer, bottom row first.
+        """
+        self._update_context(scene, flags)
+        self._configure_main_framebuffer()
+        GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, self._main_fb)
+        GL.glEnable(GL.GL_DEPTH_TEST)
+        GL.glDepthMask(GL.GL_TRUE)
+        GL.glDepthFunc(GL.GL_LESS)
+        GL.glDepthRange(0.0, 1.0)
+        GL.glDisable(GL.GL_MULTISAMPLE)
+        GL.glDisable(GL.GL_BLEND)
+        GL.glEnable(GL.GL_CULL_FACE)
+        GL.glCullFace(GL.GL_BACK)
+        GL.glPolygonMode(GL.GL_FRONT_AND_BACK, GL.GL_FILL)
+        GL.glViewport(0, 0, self.viewport_width, self.viewport_height)
+        GL.glClearColor(*clear)
+        GL.glClear(GL.GL_COLOR_BUFFER_BIT | GL.GL_DEPTH_BUFFER_BIT)
+        proj = scene.main_camera_node.camera.get_projection_matrix(width=width, height=height)
+        program = None
+        for x0, y0, pose, draws in tiles:
+            GL.glViewport(x0, y0, width, height)
+            view = np.linalg.inv(pose)
+            for mesh, first, count in draws:
+                if count == 0:
+                    continue
+                primitive = mesh.primitives[0]
+                program = self._get_primitive_program(primitive, flags, pyrender.constants.ProgramFlags.USE_MATERIAL)
+                program._bind()
+                program.set_uniform("V", view)
+                program.set_uniform("P", proj)
+                program.set_uniform("M", np.eye(4))
+                program.set_uniform("material.base_color_factor", np.ones(4))
+                primitive._bind()
+                GL.glDrawElements(GL.GL_TRIANGLES, 3 * count, GL.GL_UNSIGNED_INT, ctypes.c_void_p(12 * first))
+                primitive._unbind()
+            GL.glFlush()  # hand this view to the rasteriser threads while the next is submitted
+        if program is not None:
+            program._unbind()
+        return self._read_main_framebuffer(scene, flags)
 
 
 class CameraRenderer:
@@ -192,59 +266,94 @@ class CameraRenderer:
     Args:
         world: the static world (uploaded once).
         rig: poses and intrinsics (``roadside.rig``), Table 2 defaults.
-        lighting: sun and sky.
+        lighting: sun, sky, haze and vehicle shadows.
         znear_m, zfar_m: clip planes; depth precision at 100 m is ~2 mm with the defaults.
+        prune_hidden: draw per camera only the static triangles its ID render shows (same image,
+            fewer triangles); off, every triangle inside the camera's frustum is drawn.
 
     The renderer owns an EGL context; call :meth:`close` (or use it as a context manager) to free it.
     """
 
     def __init__(self, world: World, rig: RigConfig, lighting: Lighting = Lighting(), znear_m: float = 0.25,
-                 zfar_m: float = 4000.0) -> None:
+                 zfar_m: float = 4000.0, prune_hidden: bool = True) -> None:
         self.rig = rig
+        self.prune_hidden = prune_hidden
         self.world = world
         self.lighting = lighting
         cam = rig.camera
         self.width, self.height = cam.width_px, cam.height_px
-        self._context = offscreen_context(self.width, self.height)
-        self._renderer = _SingleSampleRenderer(self.width, self.height)
+        self.num_cameras = rig.num_cameras
         self.znear, self.zfar = znear_m, zfar_m
-        self._dome_radius = zfar_m * 0.5
+        self._cols = int(np.ceil(np.sqrt(self.num_cameras)))
+        self._rows = int(np.ceil(self.num_cameras / self._cols))
+        self._context = offscreen_context(self.width * self._cols, self.height * self._rows)
+        self._renderer = _TileRenderer(self.width * self._cols, self.height * self._rows)
         self._scene = pyrender.Scene(bg_color=(*lighting.sky_horizon, 1.0), ambient_light=(0.0, 0.0, 0.0))
-        k_int = camera_intrinsics(cam)
-        self._poses = [camera_to_world(rig, i) @ CV_TO_GL for i in range(rig.num_cameras)]
-        arrays = world.arrays()
-        self._eye = np.array([*rig.pole_xy_m, rig.height_m])
-        rgba = bake_lighting(arrays.vertex_normals, arrays.vertex_colors, lighting, arrays.vertices, self._eye)
-        # one static mesh per camera: the world's triangles that can touch its view, nearest first
-        self._static_nodes = []
-        for i in range(rig.num_cameras):
-            faces = frustum_faces(arrays.vertices, arrays.faces, camera_to_world(rig, i), k_int, self.width,
-                                  self.height, znear_m)
-            node = self._scene.add(_mesh(arrays.vertices, faces, rgba), name=f"world_{i}")
-            node.draw_order = 1
-            self._static_nodes.append(node)
-        centre = np.array([*rig.pole_xy_m, 0.0])
-        self._sky_node = self._scene.add(sky_dome(lighting, self._dome_radius, centre), name="sky")
-        self._sky_node.draw_order = 2
+        self._k = camera_intrinsics(cam)
+        self._cam_to_world = [camera_to_world(rig, i) for i in range(self.num_cameras)]
+        self._poses = [T @ CV_TO_GL for T in self._cam_to_world]
         # +0.5: OpenCV pixel centres at integers -> OpenGL pixel centres at half-integers
-        self._camera = pyrender.IntrinsicsCamera(fx=k_int[0, 0], fy=k_int[1, 1], cx=k_int[0, 2] + 0.5,
-                                                 cy=k_int[1, 2] + 0.5, znear=znear_m, zfar=zfar_m)
-        self._camera_node = self._scene.add(self._camera, pose=self._poses[0], name="camera")
+        self._camera = pyrender.IntrinsicsCamera(fx=self._k[0, 0], fy=self._k[1, 1], cx=self._k[0, 2] + 0.5,
+                                                 cy=self._k[1, 2] + 0.5, znear=znear_m, zfar=zfar_m)
+        self._scene.add(self._camera, pose=self._poses[0])
+        self._flags = pyrender.RenderFlags.FLAT | pyrender.RenderFlags.OFFSCREEN
+        self._eye = np.array([*rig.pole_xy_m, rig.height_m])
+        self._dome_radius = zfar_m * 0.5
+        self._sky = sky_dome(lighting, self._dome_radius, np.array([*rig.pole_xy_m, 0.0]))
+        self._scene.add(self._sky)
+        self._static = self._build_static(world)
+        self._scene.add(self._static.mesh)
+        self._vehicles: _Batch | None = None
+        self._vehicle_node: pyrender.Node | None = None
         # depth read back as 32-bit unsigned z: metres = A / (B - z) (perspective depth inverted)
         scale = float(2**32 - 1)
         self._depth_a = np.float32(znear_m * zfar_m / (zfar_m - znear_m) * scale)
         self._depth_b = np.float32(zfar_m / (zfar_m - znear_m) * scale)
-        sky_m = 0.3 * self._dome_radius
-        self._sky_z = np.float32(self._depth_b - self._depth_a / sky_m)
-        self._vehicle_node: pyrender.Node | None = None
-        self._flags = pyrender.RenderFlags.FLAT | pyrender.RenderFlags.OFFSCREEN
+        self._sky_z = np.float32(self._depth_b - self._depth_a / (0.3 * self._dome_radius))
 
-    # ------------------------------------------------------------------ frame
+    # ------------------------------------------------------------------ static world
+    def _build_static(self, world: World) -> _Batch:
+        a = world.arrays()
+        rgba = bake_lighting(a.vertex_normals, a.vertex_colors, self.lighting, a.vertices, self._eye)
+        chunks = [frustum_faces(a.vertices, a.faces, T, self._k, self.width, self.height, self.znear)
+                  for T in self._cam_to_world]
+        if self.prune_hidden:
+            chunks = [c[np.sort(v)] for c, v in zip(chunks, self._visible_faces(a.vertices, chunks))]
+        return _batch(a.vertices, rgba, chunks)
+
+    def _visible_faces(self, vertices: np.ndarray, chunks: list[np.ndarray]) -> list[np.ndarray]:
+        """Per camera, which of its ``chunks`` faces win at least one pixel of the empty world
+        (an ID render: each face's index + 1 as its flat colour, in the same draw order)."""
+        tri_verts = [vertices[c].reshape(-1, 3) for c in chunks]
+        ids = [np.arange(1, len(c) + 1) for c in chunks]
+        rgba = [np.stack([(i & 255), (i >> 8) & 255, (i >> 16) & 255, np.full_like(i, 255)], 1).repeat(3, 0) / 255.0
+                for i in ids]
+        offsets = np.cumsum([0] + [len(v) for v in tri_verts])
+        faces = [np.arange(3 * len(c)).reshape(-1, 3) + o for c, o in zip(chunks, offsets[:-1])]
+        batch = _batch(np.concatenate(tri_verts), np.concatenate(rgba), faces)
+        node = self._scene.add(batch.mesh)
+        tiles = [(*self._tile(k), self._poses[k], [(batch.mesh, *batch.ranges[k])]) for k in range(self.num_cameras)]
+        color, _ = self._renderer.render_tiles(self._scene, tiles, self.width, self.height, self._flags, (0, 0, 0, 0))
+        self._scene.remove_node(node)
+        out = []
+        for k in range(self.num_cameras):
+            c = self._cut(color, k).astype(np.int64)
+            seen = np.unique(c[..., 0] + (c[..., 1] << 8) + (c[..., 2] << 16))
+            out.append(seen[seen > 0] - 1)
+        return out
+
+    @property
+    def static_triangles(self) -> list[int]:
+        """Triangles of the static world drawn for each camera (after frustum and visibility pruning)."""
+        return [count for _, count in self._static.ranges]
+
+    # ------------------------------------------------------------------ vehicles
     def set_vehicles(self, vehicles: VehicleStates | PosedVehicles, boxes: np.ndarray | None = None) -> None:
-        """Replace the vehicles of the scene (one primitive for all of them, with their shadows).
+        """Replace the frame's vehicles (one primitive for all of them and their shadows).
 
-        ``boxes`` (N, 7) cast the shadows when ``vehicles`` are already posed; from
-        ``VehicleStates`` they are taken from the states.
+        ``boxes`` (N, 7) cull per camera and cast the shadows when ``vehicles`` are already posed;
+        with ``VehicleStates`` they are taken from the states. Without boxes every camera draws
+        every vehicle and there are no shadows.
         """
         if isinstance(vehicles, PosedVehicles):
             posed = vehicles
@@ -252,48 +361,92 @@ class CameraRenderer:
             posed, boxes = pose_vehicles(vehicles), vehicles.boxes
         if self._vehicle_node is not None:
             self._scene.remove_node(self._vehicle_node)
-            self._vehicle_node = None
-        if len(posed):
-            verts, faces = posed.vertices, posed.faces
-            rgba = bake_lighting(posed.vertex_normals, posed.vertex_colors, self.lighting, verts, self._eye)
-            if self.lighting.shadows and boxes is not None:
+            self._vehicle_node, self._vehicles = None, None
+        if not len(posed):
+            return
+        verts, faces = posed.vertices, posed.faces
+        owner = posed.face_instance
+        rgba = bake_lighting(posed.vertex_normals, posed.vertex_colors, self.lighting, verts, self._eye)
+        if boxes is not None:
+            boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 7)
+            if self.lighting.shadows:
                 sv, sf = shadow_mesh(boxes, self.lighting.sun_direction)
                 shade = bake_lighting(np.tile([[0.0, 0.0, 1.0]], (len(sv), 1)), np.tile([ASPHALT.color], (len(sv), 1)),
                                       self.lighting, sv, self._eye, sun=False)
+                owner = np.concatenate([owner, np.repeat(np.arange(len(boxes)), 12)])
                 faces = np.concatenate([faces, sf + len(verts)])
                 verts = np.concatenate([verts, sv])
                 rgba = np.concatenate([rgba, shade])
-            self._vehicle_node = self._scene.add(_mesh(verts, faces, rgba), name="vehicles")
-            self._vehicle_node.draw_order = 0
+            # a vehicle (with its shadow's reach) is culled where all 8 corners and the shadow's
+            # far corners lie outside one frustum plane
+            reach = box_corners(boxes)
+            offset = -(self.lighting.sun_direction[:2] / max(self.lighting.sun_direction[2], 0.05))
+            shadow_tip = reach[:, :4].copy()
+            shadow_tip[..., :2] += offset * boxes[:, 5:6, None]
+            pts = np.concatenate([reach, shadow_tip], 1)  # (N, 12, 3)
+            lists = []
+            for T in self._cam_to_world:
+                out = frustum_outside(pts, T, self._k, self.width, self.height, self.znear)  # (N, 12, 5)
+                seen = ~np.all(out, axis=1).any(axis=1)
+                lists.append(faces[seen[owner]])
+        else:
+            lists = [faces] * self.num_cameras
+        self._vehicles = _batch(verts, rgba, lists)
+        self._vehicle_node = self._scene.add(self._vehicles.mesh)
+
+    # ------------------------------------------------------------------ drawing
+    def _tile(self, k: int) -> tuple[int, int]:
+        return (k % self._cols) * self.width, (k // self._cols) * self.height
+
+    def _cut(self, buffer: np.ndarray, k: int) -> np.ndarray:
+        x0, y0 = self._tile(k)
+        return buffer[y0:y0 + self.height, x0:x0 + self.width][::-1]
+
+    def _draw(self, cameras: list[int], flags: int) -> tuple[np.ndarray | None, np.ndarray]:
+        self._context.make_current()  # several renderers may share a thread
+        tiles = []
+        for k in cameras:
+            draws = []
+            if self._vehicles is not None:
+                draws.append((self._vehicles.mesh, *self._vehicles.ranges[k]))
+            draws.append((self._static.mesh, *self._static.ranges[k]))
+            draws.append((self._sky, 0, len(self._sky.primitives[0].indices)))
+            tiles.append((*self._tile(k), self._poses[k], draws))
+        return self._renderer.render_tiles(self._scene, tiles, self.width, self.height, flags,
+                                           (*self.lighting.sky_horizon, 1.0))
 
     def render_view(self, k: int, depth_only: bool = False) -> tuple[np.ndarray | None, np.ndarray]:
         """Camera K of the current scene: ``rgb`` ``(H, W, 3)`` uint8 (None if ``depth_only``) and
         ``depth`` ``(H, W)`` float32 metres along the optical axis, 0 where the ray sees sky."""
-        self._context.make_current()  # several renderers may share a thread
-        self._scene.set_pose(self._camera_node, self._poses[k])
-        for i, node in enumerate(self._static_nodes):
-            node.mesh.is_visible = i == k
         flags = self._flags | (pyrender.RenderFlags.DEPTH_ONLY if depth_only else 0)
-        color, zbuf = self._renderer.render(self._scene, flags)
-        return (None if color is None else color[::-1, :, :3]), self._linear_depth(zbuf[::-1])
+        color, zbuf = self._draw([k], flags)
+        rgb = None if color is None else np.ascontiguousarray(self._cut(color, k)[..., :3])
+        return rgb, self._linear_depth(self._cut(zbuf, k))
 
     def render(self, vehicles: VehicleStates | PosedVehicles, boxes: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """All cameras for one frame.
+        """All cameras for one frame (drawn together, read back once).
+
+        Args:
+            vehicles: the frame's vehicles, or their already posed meshes (then pass ``boxes``).
+            boxes: ``(N, 7)`` world boxes of posed vehicles (culling and shadows).
 
         Returns:
             ``rgb`` ``(K, H, W, 3)`` uint8 and ``depth`` ``(K, H, W)`` float32 metres along each
             camera's optical axis (0 where sky).
         """
         self.set_vehicles(vehicles, boxes)
-        rgb = np.empty((self.rig.num_cameras, self.height, self.width, 3), dtype=np.uint8)
-        depth = np.empty((self.rig.num_cameras, self.height, self.width), dtype=np.float32)
-        for k in range(self.rig.num_cameras):
-            c, d = self.render_view(k)
-            rgb[k], depth[k] = c, d
+        K = self.num_cameras
+        color, zbuf = self._draw(list(range(K)), self._flags)
+        depth_all = self._linear_depth(zbuf)
+        rgb = np.empty((K, self.height, self.width, 3), dtype=np.uint8)
+        depth = np.empty((K, self.height, self.width), dtype=np.float32)
+        for k in range(K):
+            rgb[k] = self._cut(color, k)[..., :3]
+            depth[k] = self._cut(depth_all, k)
         return rgb, depth
 
     def _linear_depth(self, zbuf: np.ndarray) -> np.ndarray:
-        """``(H, W)`` uint32 depth buffer -> float32 metres along the optical axis, 0 for sky."""
+        """uint32 depth buffer -> float32 metres along the optical axis, 0 for sky."""
         z = zbuf.astype(np.float32)
         d = self._depth_a / (self._depth_b - z)
         d *= z < self._sky_z  # the sky dome and the cleared background read as 0

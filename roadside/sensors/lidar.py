@@ -12,8 +12,11 @@ Model (Table 2, CARLA's ray-cast LiDAR):
   intensity above ``dropoff_intensity_limit`` (0.8).
 
 The static world never moves and the rays are fixed, so the static world is ray cast **once**, when
-the LiDAR is built; every sweep casts only against a small scene of that frame's vehicles and keeps
-the nearer hit per ray. Randomness comes only from the ``rng`` passed to :meth:`Lidar.scan`.
+the LiDAR is built. Vehicles are cast per sweep without building any acceleration structure per
+frame: each vehicle model (one per vType) keeps its own open3d scene, built on first use; a sweep
+selects the rays whose direction can meet a vehicle's box (its azimuth and elevation extent), moves
+those rays into that vehicle's frame and casts them against its model; the nearest hit per ray wins.
+Randomness comes only from the ``rng`` passed to :meth:`Lidar.scan`.
 """
 
 from __future__ import annotations
@@ -24,8 +27,9 @@ import numpy as np
 import open3d as o3d
 
 from roadside.config import LidarConfig, RigConfig
-from roadside.rig import lidar_to_world
-from roadside.scene.vehicles import PosedVehicles, pose_vehicles
+from roadside.geometry import box_corners, wrap_angle
+from roadside.rig import lidar_to_world, world_to_lidar
+from roadside.scene.vehicles import PosedVehicles, VehicleModel, vehicle_model, vehicle_to_world
 from roadside.scene.world import World
 from roadside.sim.state import VehicleStates
 
@@ -88,10 +92,15 @@ class Lidar:
     def __init__(self, world: World, rig: RigConfig) -> None:
         self.config = rig.lidar
         pose = lidar_to_world(rig)
+        self._world_to_lidar = world_to_lidar(rig)
+        self._lidar_yaw = float(np.radians(rig.lidar_yaw_deg))
         self.directions = ray_directions(self.config)  # lidar frame
-        dirs_world = (self.directions.astype(np.float64) @ pose[:3, :3].T).astype(np.float32)
-        origin = np.broadcast_to(pose[:3, 3].astype(np.float32), dirs_world.shape)
-        self._rays = o3d.core.Tensor(np.ascontiguousarray(np.concatenate([origin, dirs_world], 1)))
+        self._origin = pose[:3, 3].copy()
+        self._dirs_world = self.directions.astype(np.float64) @ pose[:3, :3].T
+        origin = np.broadcast_to(self._origin.astype(np.float32), self._dirs_world.shape)
+        self._rays = o3d.core.Tensor(np.ascontiguousarray(np.concatenate([origin, self._dirs_world.astype(np.float32)], 1)))
+        self._elevations = np.radians(ray_elevations_deg(self.config))
+        self._model_scenes: dict[VehicleModel, o3d.t.geometry.RaycastingScene] = {}
         arrays = world.arrays()
         result = _scene(arrays.vertices, arrays.faces).cast_rays(self._rays)
         t = result["t_hit"].numpy()
@@ -105,23 +114,121 @@ class Lidar:
         return int(self.directions.shape[0])
 
     def cast(self, vehicles: VehicleStates | PosedVehicles) -> RayHits:
-        """Noise-free returns of one sweep: the nearer of the static world's and the vehicles' hits."""
-        posed = vehicles if isinstance(vehicles, PosedVehicles) else pose_vehicles(vehicles)
-        t = self._static_t
-        refl = self._static_refl
+        """Noise-free returns of one sweep: the nearer of the static world's and the vehicles' hits.
+
+        ``VehicleStates`` take the fast path (cached per-model scenes, only the rays that can hit);
+        already posed triangles are cast as one scene built for this sweep.
+        """
+        if isinstance(vehicles, PosedVehicles):
+            t_v, refl_v, inst_v = self._cast_posed(vehicles)
+        else:
+            t_v, refl_v, inst_v = self._cast_models(vehicles)
+        t = self._static_t.copy()
+        refl = self._static_refl.copy()
         instance = np.full(self.num_rays, -1, dtype=np.int32)
+        nearer = (t_v < t) & (t_v <= self.config.range_m)
+        t[nearer], refl[nearer], instance[nearer] = t_v[nearer], refl_v[nearer], inst_v[nearer]
+        idx = np.flatnonzero(np.isfinite(t)).astype(np.int32)
+        return RayHits(idx, t[idx].astype(np.float32), refl[idx], instance[idx])
+
+    def _cast_posed(self, posed: PosedVehicles) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        t = np.full(self.num_rays, np.inf, dtype=np.float32)
+        refl = np.zeros(self.num_rays, dtype=np.float32)
+        inst = np.full(self.num_rays, -1, dtype=np.int32)
         if len(posed):
             result = _scene(posed.vertices, posed.faces).cast_rays(self._rays)
             tv = result["t_hit"].numpy()
-            nearer = np.isfinite(tv) & (tv < t) & (tv <= self.config.range_m)
-            if nearer.any():
-                prim = result["primitive_ids"].numpy()[nearer]
-                t = np.where(nearer, tv, t)
-                refl = refl.copy()
-                refl[nearer] = posed.face_reflectivity[prim]
-                instance[nearer] = posed.face_instance[prim]
-        idx = np.flatnonzero(np.isfinite(t)).astype(np.int32)
-        return RayHits(idx, t[idx].astype(np.float32), refl[idx], instance[idx])
+            hit = np.isfinite(tv)
+            prim = result["primitive_ids"].numpy()[hit]
+            t[hit], refl[hit], inst[hit] = tv[hit], posed.face_reflectivity[prim], posed.face_instance[prim]
+        return t, refl, inst
+
+    def candidate_rays(self, boxes_world: np.ndarray) -> list[np.ndarray]:
+        """For ``(N, 7)`` world boxes, the indices of the rays whose direction can meet each box.
+
+        Conservative: a ray outside a box's azimuth interval (from its corners) or elevation
+        interval (from its nearest and farthest horizontal distance) cannot hit it. A box over the
+        LiDAR (its footprint within 0.3 m of the pole) takes every azimuth.
+        """
+        cfg = self.config
+        boxes = np.asarray(boxes_world, dtype=np.float64).reshape(-1, 7)
+        local = boxes.copy()
+        local[:, :3] = boxes[:, :3] @ self._world_to_lidar[:3, :3].T + self._world_to_lidar[:3, 3]
+        local[:, 6] = boxes[:, 6] - self._lidar_yaw
+        corners = box_corners(local)  # (N, 8, 3) lidar frame
+        steps = cfg.azimuth_steps
+        az_step = 2 * np.pi / steps
+        el_step = (self._elevations[0] - self._elevations[-1]) / max(cfg.channels - 1, 1)
+        out = []
+        for i in range(len(boxes)):
+            c, yaw = local[i, :3], local[i, 6]
+            # horizontal distance from the LiDAR to the box footprint, in the box's own axes
+            p = np.array([-c[0] * np.cos(yaw) - c[1] * np.sin(yaw), c[0] * np.sin(yaw) - c[1] * np.cos(yaw)])
+            gap = np.maximum(np.abs(p) - local[i, 3:5] / 2, 0.0)
+            r_min = float(np.hypot(*gap))
+            r_max = float(np.hypot(corners[i, :, 0], corners[i, :, 1]).max())
+            z_lo, z_hi = corners[i, :, 2].min(), corners[i, :, 2].max()
+            el_hi = np.arctan2(z_hi, r_min if z_hi > 0 else r_max)
+            el_lo = np.arctan2(z_lo, r_min if z_lo < 0 else r_max)
+            c_lo = max(0, int(np.ceil((self._elevations[0] - el_hi) / el_step - 1e-6)))
+            c_hi = min(cfg.channels - 1, int(np.floor((self._elevations[0] - el_lo) / el_step + 1e-6)))
+            if c_lo > c_hi:
+                out.append(np.zeros(0, dtype=np.int64))
+                continue
+            if r_min < 0.3:
+                az = np.arange(steps)
+            else:
+                centre = np.arctan2(c[1], c[0])
+                rel = wrap_angle(np.arctan2(corners[i, :, 1], corners[i, :, 0]) - centre)
+                a_lo = int(np.ceil((centre + rel.min()) / az_step - 1e-6))
+                a_hi = int(np.floor((centre + rel.max()) / az_step + 1e-6))
+                az = np.arange(a_lo, a_hi + 1) % steps
+            out.append((np.arange(c_lo, c_hi + 1)[:, None] * steps + az[None, :]).ravel())
+        return out
+
+    def _model_scene(self, model: VehicleModel) -> o3d.t.geometry.RaycastingScene:
+        scene = self._model_scenes.get(model)
+        if scene is None:
+            scene = self._model_scenes[model] = _scene(model.vertices, model.faces)
+        return scene
+
+    def _cast_models(self, states: VehicleStates) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        t = np.full(self.num_rays, np.inf, dtype=np.float32)
+        refl = np.zeros(self.num_rays, dtype=np.float32)
+        inst = np.full(self.num_rays, -1, dtype=np.int32)
+        n = len(states)
+        if n == 0:
+            return t, refl, inst
+        boxes = np.asarray(states.boxes, dtype=np.float64)
+        models = [vehicle_model(str(states.vclass[i]), str(states.vtype[i]), boxes[i, 3:6]) for i in range(n)]
+        to_vehicle = np.linalg.inv(vehicle_to_world(boxes))  # (N, 4, 4) world -> vehicle frame
+        rays = self.candidate_rays(boxes)
+        groups: dict[VehicleModel, list[int]] = {}
+        for i, m in enumerate(models):
+            if len(rays[i]):
+                groups.setdefault(m, []).append(i)
+        hit_ray, hit_t, hit_refl, hit_inst = [], [], [], []
+        for model, members in groups.items():
+            ray_idx = np.concatenate([rays[i] for i in members])
+            owner = np.concatenate([np.full(len(rays[i]), i) for i in members])
+            R, tr = to_vehicle[owner, :3, :3], to_vehicle[owner, :3, 3]
+            o = np.einsum("nij,j->ni", R, self._origin) + tr
+            d = np.einsum("nij,nj->ni", R, self._dirs_world[ray_idx])
+            result = self._model_scene(model).cast_rays(o3d.core.Tensor(np.concatenate([o, d], 1).astype(np.float32)))
+            tv = result["t_hit"].numpy()
+            ok = np.isfinite(tv)
+            prim = result["primitive_ids"].numpy()[ok]
+            hit_ray.append(ray_idx[ok])
+            hit_t.append(tv[ok])
+            hit_refl.append(model.face_reflectivity[prim])
+            hit_inst.append(owner[ok])
+        if hit_ray:
+            ray_idx, tv = np.concatenate(hit_ray), np.concatenate(hit_t)
+            order = np.lexsort((tv, ray_idx))  # per ray, the nearest vehicle first
+            first = order[np.unique(ray_idx[order], return_index=True)[1]]
+            r = ray_idx[first]
+            t[r], refl[r], inst[r] = tv[first], np.concatenate(hit_refl)[first], np.concatenate(hit_inst)[first]
+        return t, refl, inst
 
     def measure(self, hits: RayHits, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Apply intensity, range noise and drop-off to noise-free ``hits``.

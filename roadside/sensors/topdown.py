@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from roadside.scene.world import World
-from roadside.sensors.camera import Lighting, _mesh, _SingleSampleRenderer, bake_lighting
+from roadside.sensors.camera import Lighting, _mesh, _TileRenderer, bake_lighting
 from roadside.sensors.gl import offscreen_context, pyrender
 
 
@@ -48,7 +48,7 @@ def render_top_down(world: World, extent_m: float, px_per_m: float, lighting: Li
     pose[:3, 3] = (centre[0], centre[1], top)
     scene.add(pyrender.OrthographicCamera(xmag=extent_m, ymag=extent_m, znear=1.0, zfar=top + 10.0), pose=pose)
     context = offscreen_context(size, size)
-    renderer = _SingleSampleRenderer(size, size)
+    renderer = _TileRenderer(size, size)
     try:
         color, _ = renderer.render(scene, pyrender.RenderFlags.FLAT | pyrender.RenderFlags.OFFSCREEN)
         return np.ascontiguousarray(color[::-1, :, :3])

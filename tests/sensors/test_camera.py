@@ -120,7 +120,7 @@ def test_vehicle_in_front_of_camera_2_is_where_the_calibration_projects_it(rende
     renderer.set_vehicles(VehicleStates.empty())
     _, empty = renderer.render_view(2)
     rgb, d = renderer.render(states)
-    mask = np.abs(d[2] - empty) > 0.15  # not the shadow, 12 mm above the road
+    mask = np.abs(d[2] - empty) > 0.15  # not the shadow, 5 mm above the road
     rows, cols = np.nonzero(mask)
     left, top, right, bottom = bbox[0]
     assert cols.min() >= left - 1 and cols.max() <= right + 1 and rows.min() >= top - 1 and rows.max() <= bottom + 1
@@ -140,3 +140,16 @@ def test_render_shapes_and_types(renderer, rig):
     assert depth.shape == (K, H, W) and depth.dtype == np.float32
     assert np.all(depth >= 0) and depth.max() < 400
     assert (depth == 0).mean() > 0.02 and (depth > 0).mean() > 0.5  # sky above, a street below
+
+
+def test_pruning_hidden_static_triangles_changes_no_pixel(world, rig, renderer):
+    from roadside.scene.preview import queued_traffic
+
+    states = queued_traffic(world.layout, 25, np.random.default_rng(9))
+    with CameraRenderer(world, rig, prune_hidden=False) as full:
+        rgb_full, depth_full = full.render(states)
+        all_faces = full.static_triangles
+    rgb, depth = renderer.render(states)
+    assert sum(renderer.static_triangles) < 0.7 * sum(all_faces)
+    assert np.mean(rgb != rgb_full) < 1e-4  # a handful of pixels on exact depth ties at most
+    assert np.mean(np.abs(depth - depth_full) > 1e-3) < 1e-4

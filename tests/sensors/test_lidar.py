@@ -117,3 +117,19 @@ def test_same_rng_same_sweep(lidar, make_states):
     c = lidar.scan(states, np.random.default_rng(12))
     assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
     assert not np.array_equal(a[0][:, :3], c[0][:, :3]) if len(a[0]) == len(c[0]) else True
+
+
+def test_per_model_casting_equals_casting_the_posed_frame(lidar, world):
+    # the fast path (cached model scenes, only candidate rays) must change nothing
+    from roadside.scene.preview import queued_traffic
+    from roadside.scene.vehicles import pose_vehicles
+
+    states = queued_traffic(world.layout, 30, np.random.default_rng(4))
+    fast, slow = lidar.cast(states), lidar.cast(pose_vehicles(states))
+    assert (fast.instance >= 0).sum() > 500
+    np.testing.assert_array_equal(fast.ray_index, slow.ray_index)
+    np.testing.assert_array_equal(fast.instance, slow.instance)
+    np.testing.assert_allclose(fast.range_m, slow.range_m, atol=1e-4)
+    np.testing.assert_array_equal(fast.reflectivity, slow.reflectivity)
+    # candidate rays are few: most of the sweep never needs the vehicles
+    assert sum(len(r) for r in lidar.candidate_rays(states.boxes)) < 0.25 * lidar.num_rays
