@@ -12,8 +12,8 @@ stage is single-threaded, and pyrender spends about a millisecond of Python per 
 * all vehicles of a frame (and their sun shadows) are **one** primitive uploaded per frame, with an
   index range per camera of the vehicles inside its frustum;
 * the four views are drawn into the tiles of one single-sample framebuffer (pyrender's offscreen
-  path always multisamples 4x) and read back once, as RGBA bytes and 32-bit depth, the formats
-  llvmpipe copies without conversion.
+  path always multisamples 4x) and read back once, as RGB bytes and 32-bit unsigned depth, the
+  formats llvmpipe reads back fastest.
 
 Pixel convention: KITTI/OpenCV put pixel centres at integer coordinates, OpenGL at half-integers;
 the principal point is shifted by half a pixel so a point projecting (Eq. 5) to ``(u, v)`` lands in
@@ -195,20 +195,26 @@ class _TileRenderer(pyrender.Renderer):
         self._main_fb_ms = self._main_cb_ms = self._main_db_ms = None
         self._main_fb_dims = (None, None)
 
-    def _read_main_framebuffer(self, scene: pyrender.Scene, flags: int):
+    def _read_main_framebuffer(self, scene: pyrender.Scene, flags: int, rows: tuple[int, int] | None = None):
         width, height = self._main_fb_dims
+        y0, n = rows if rows is not None else (0, height)
         GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, self._main_fb)
-        depth = np.frombuffer(GL.glReadPixels(0, 0, width, height, GL.GL_DEPTH_COMPONENT, GL.GL_UNSIGNED_INT),
-                              dtype=np.uint32).reshape(height, width)
+        depth = np.frombuffer(GL.glReadPixels(0, y0, width, n, GL.GL_DEPTH_COMPONENT, GL.GL_UNSIGNED_INT),
+                              dtype=np.uint32).reshape(n, width)
         color = None
         if not flags & pyrender.RenderFlags.DEPTH_ONLY:
-            color = np.frombuffer(GL.glReadPixels(0, 0, width, height, GL.GL_RGBA, GL.GL_UNSIGNED_BYTE),
-                                  dtype=np.uint8).reshape(height, width, 4)
+            # GL_RGB: llvmpipe packs RGBA -> RGB about 3x faster than numpy's [..., :3] copy
+            color = np.frombuffer(GL.glReadPixels(0, y0, width, n, GL.GL_RGB, GL.GL_UNSIGNED_BYTE),
+                                  dtype=np.uint8).reshape(n, width, 3)
         return color, depth
 
     def render_tiles(self, scene: pyrender.Scene, tiles: list, width: int, height: int, flags: int,
-                     clear: tuple[float, float, float, float]):
-        """Draw views into tiles of the framebuffer and read the whole buffer back.
+                     clear: tuple[float, float, float, float], rows: tuple[int, int] | None = None):
+        """Draw views into tiles of the framebuffer and read the buffer back.
+
+        The projection is flipped vertically (and front faces are clockwise to match), so each
+        tile holds its image top row first in memory: a tile stacked at ``y0`` is read back as rows
+        ``y0 .. y0 + height`` of the returned arrays, ready to use without flipping.
 
         Args:
             scene: holds the meshes (uploaded on first use) and the camera (its projection).
@@ -217,9 +223,10 @@ class _TileRenderer(pyrender.Renderer):
             width, height: the tile size.
             flags: pyrender render flags (``FLAT``, optionally ``DEPTH_ONLY``).
             clear: background colour.
+            rows: ``(first_row, num_rows)`` of the buffer to read back (default: all).
 
         Returns:
-            RGBA uint8 (None with ``DEPTH_ONLY``) and uint32 depth of the whole buffer, bottom row first.
+            RGB uint8 (None with ``DEPTH_ONLY``) and uint32 depth of the rows read.
         """
         self._update_context(scene, flags)
         self._configure_main_framebuffer()
@@ -232,11 +239,13 @@ class _TileRenderer(pyrender.Renderer):
         GL.glDisable(GL.GL_BLEND)
         GL.glEnable(GL.GL_CULL_FACE)
         GL.glCullFace(GL.GL_BACK)
+        GL.glFrontFace(GL.GL_CW)  # the flipped projection mirrors the winding
         GL.glPolygonMode(GL.GL_FRONT_AND_BACK, GL.GL_FILL)
         GL.glViewport(0, 0, self.viewport_width, self.viewport_height)
         GL.glClearColor(*clear)
         GL.glClear(GL.GL_COLOR_BUFFER_BIT | GL.GL_DEPTH_BUFFER_BIT)
-        proj = scene.main_camera_node.camera.get_projection_matrix(width=width, height=height)
+        proj = np.diag([1.0, -1.0, 1.0, 1.0]) @ scene.main_camera_node.camera.get_projection_matrix(width=width,
+                                                                                                 height=height)
         program = None
         for x0, y0, pose, draws in tiles:
             GL.glViewport(x0, y0, width, height)
@@ -257,7 +266,8 @@ class _TileRenderer(pyrender.Renderer):
             GL.glFlush()  # hand this view to the rasteriser threads while the next is submitted
         if program is not None:
             program._unbind()
-        return self._read_main_framebuffer(scene, flags)
+        GL.glFrontFace(GL.GL_CCW)
+        return self._read_main_framebuffer(scene, flags, rows)
 
 
 class CameraRenderer:
@@ -284,10 +294,9 @@ class CameraRenderer:
         self.width, self.height = cam.width_px, cam.height_px
         self.num_cameras = rig.num_cameras
         self.znear, self.zfar = znear_m, zfar_m
-        self._cols = int(np.ceil(np.sqrt(self.num_cameras)))
-        self._rows = int(np.ceil(self.num_cameras / self._cols))
-        self._context = offscreen_context(self.width * self._cols, self.height * self._rows)
-        self._renderer = _TileRenderer(self.width * self._cols, self.height * self._rows)
+        # the views are stacked in one framebuffer, camera K in rows K*H .. (K+1)*H, top row first
+        self._context = offscreen_context(self.width, self.height * self.num_cameras)
+        self._renderer = _TileRenderer(self.width, self.height * self.num_cameras)
         self._scene = pyrender.Scene(bg_color=(*lighting.sky_horizon, 1.0), ambient_light=(0.0, 0.0, 0.0))
         self._k = camera_intrinsics(cam)
         self._cam_to_world = [camera_to_world(rig, i) for i in range(self.num_cameras)]
@@ -396,13 +405,13 @@ class CameraRenderer:
 
     # ------------------------------------------------------------------ drawing
     def _tile(self, k: int) -> tuple[int, int]:
-        return (k % self._cols) * self.width, (k // self._cols) * self.height
+        return 0, k * self.height
 
     def _cut(self, buffer: np.ndarray, k: int) -> np.ndarray:
-        x0, y0 = self._tile(k)
-        return buffer[y0:y0 + self.height, x0:x0 + self.width][::-1]
+        return buffer[k * self.height:(k + 1) * self.height]
 
-    def _draw(self, cameras: list[int], flags: int) -> tuple[np.ndarray | None, np.ndarray]:
+    def _draw(self, cameras: list[int], flags: int, rows: tuple[int, int] | None = None
+              ) -> tuple[np.ndarray | None, np.ndarray]:
         self._context.make_current()  # several renderers may share a thread
         tiles = []
         for k in cameras:
@@ -413,15 +422,14 @@ class CameraRenderer:
             draws.append((self._sky, 0, len(self._sky.primitives[0].indices)))
             tiles.append((*self._tile(k), self._poses[k], draws))
         return self._renderer.render_tiles(self._scene, tiles, self.width, self.height, flags,
-                                           (*self.lighting.sky_horizon, 1.0))
+                                           (*self.lighting.sky_horizon, 1.0), rows)
 
     def render_view(self, k: int, depth_only: bool = False) -> tuple[np.ndarray | None, np.ndarray]:
         """Camera K of the current scene: ``rgb`` ``(H, W, 3)`` uint8 (None if ``depth_only``) and
         ``depth`` ``(H, W)`` float32 metres along the optical axis, 0 where the ray sees sky."""
         flags = self._flags | (pyrender.RenderFlags.DEPTH_ONLY if depth_only else 0)
-        color, zbuf = self._draw([k], flags)
-        rgb = None if color is None else np.ascontiguousarray(self._cut(color, k)[..., :3])
-        return rgb, self._linear_depth(self._cut(zbuf, k))
+        color, zbuf = self._draw([k], flags, rows=(k * self.height, self.height))
+        return (None if color is None else color.copy()), self._linear_depth(zbuf)
 
     def render(self, vehicles: VehicleStates | PosedVehicles, boxes: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """All cameras for one frame (drawn together, read back once).
@@ -435,21 +443,19 @@ class CameraRenderer:
             camera's optical axis (0 where sky).
         """
         self.set_vehicles(vehicles, boxes)
-        K = self.num_cameras
+        K, H, W = self.num_cameras, self.height, self.width
         color, zbuf = self._draw(list(range(K)), self._flags)
-        depth_all = self._linear_depth(zbuf)
-        rgb = np.empty((K, self.height, self.width, 3), dtype=np.uint8)
-        depth = np.empty((K, self.height, self.width), dtype=np.float32)
-        for k in range(K):
-            rgb[k] = self._cut(color, k)[..., :3]
-            depth[k] = self._cut(depth_all, k)
+        depth = self._linear_depth(zbuf).reshape(K, H, W)
+        rgb = color.reshape(K, H, W, 3).copy()  # writable, owns its memory
         return rgb, depth
 
     def _linear_depth(self, zbuf: np.ndarray) -> np.ndarray:
-        """uint32 depth buffer -> float32 metres along the optical axis, 0 for sky."""
-        z = zbuf.astype(np.float32)
-        d = self._depth_a / (self._depth_b - z)
-        d *= z < self._sky_z  # the sky dome and the cleared background read as 0
+        """uint32 depth buffer -> float32 metres along the optical axis, 0 for sky (in place, 4 passes)."""
+        d = zbuf.astype(np.float32)
+        sky = d >= self._sky_z  # the sky dome and the cleared background read as 0
+        np.subtract(self._depth_b, d, out=d)
+        np.divide(self._depth_a, d, out=d)
+        d[sky] = 0.0
         return d
 
     # ------------------------------------------------------------------ lifetime
