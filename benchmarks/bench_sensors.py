@@ -86,6 +86,7 @@ def main() -> None:
     # what the camera stage is made of, and each camera drawn and read back on its own
     for states in frames:
         posed = pose_vehicles(states)
+        t("cameras_with_instance_masks", cams.render_frame, posed, states.boxes)
         t("camera_upload", cams.set_vehicles, posed, states.boxes)
         _, zbuf = t("camera_draw_readback", cams._draw, list(range(rig.num_cameras)), cams._flags)
         t("camera_depth_to_metres", cams._linear_depth, zbuf)

@@ -28,6 +28,7 @@ from roadside.geometry import box_corners, rotation_z
 from roadside.scene import materials as mat
 from roadside.scene.materials import Material
 from roadside.scene.meshkit import MeshArrays, box_mesh, clean_ring, concat, triangulate_polygon
+from roadside.sim.state import VehicleStates
 
 #: Materials of vehicle parts, in the order of ``VehicleModel.face_material``; index 0 is painted
 #: with the vehicle's own colour.
@@ -405,6 +406,24 @@ def visibility_samples(vclass: str, vtype: str, dims: tuple[float, float, float]
     return _cached_samples(model.vclass, model.style, model.dims, int(n), int(seed))
 
 
+def visibility_samples_world(states: VehicleStates, n: int = 256, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`visibility_samples` of every vehicle of a frame, placed at its box.
+
+    Returns ``points`` ``(N, n, 3)`` and outward ``normals`` ``(N, n, 3)``, float64, world frame
+    (metres). A sample is potentially visible from an eye ``e`` when ``dot(normal, e - point) > 0``;
+    it is visible in camera K when, in addition, its depth along the optical axis matches the
+    rendered depth map at its pixel (a few centimetres of tolerance for the pixel's footprint).
+    """
+    m = len(states)
+    points, normals = np.zeros((m, n, 3)), np.zeros((m, n, 3))
+    T = vehicle_to_world(states.boxes)
+    for i in range(m):
+        p, q = visibility_samples(str(states.vclass[i]), str(states.vtype[i]), states.boxes[i, 3:6], n, seed)
+        points[i] = p @ T[i, :3, :3].T + T[i, :3, 3]
+        normals[i] = q @ T[i, :3, :3].T
+    return points, normals
+
+
 # --------------------------------------------------------------------------- posing a frame
 
 
@@ -419,6 +438,7 @@ class PosedVehicles:
         vertex_colors: ``(V, 3)`` float32 RGB in [0, 1].
         face_reflectivity: ``(F,)`` float32.
         face_instance: ``(F,)`` int32 index of the vehicle (row of ``VehicleStates``) a face belongs to.
+        vertex_instance: ``(V,)`` int32 the same for vertices.
     """
 
     vertices: np.ndarray
@@ -427,21 +447,23 @@ class PosedVehicles:
     vertex_colors: np.ndarray
     face_reflectivity: np.ndarray
     face_instance: np.ndarray
+    vertex_instance: np.ndarray
 
     def __len__(self) -> int:
         return int(self.faces.shape[0])
 
 
-def pose_vehicles(states: "VehicleStates") -> PosedVehicles:  # noqa: F821
+def pose_vehicles(states: VehicleStates) -> PosedVehicles:
     """Place every vehicle's mesh at its box (one batched transform per vehicle model)."""
     n = len(states)
     if n == 0:
         z3 = np.zeros((0, 3), dtype=np.float32)
-        return PosedVehicles(z3, np.zeros((0, 3), np.int32), z3, z3, np.zeros(0, np.float32), np.zeros(0, np.int32))
+        return PosedVehicles(z3, np.zeros((0, 3), np.int32), z3, z3, np.zeros(0, np.float32), np.zeros(0, np.int32),
+                             np.zeros(0, np.int32))
     boxes = np.asarray(states.boxes, dtype=np.float64)
     models = [vehicle_model(str(states.vclass[i]), str(states.vtype[i]), boxes[i, 3:6]) for i in range(n)]
     T = vehicle_to_world(boxes).astype(np.float32)
-    verts, norms, cols, faces, refl, inst = [], [], [], [], [], []
+    verts, norms, cols, faces, refl, inst, vinst = [], [], [], [], [], [], []
     offset = 0
     for i, m in enumerate(models):
         R, t = T[i, :3, :3], T[i, :3, 3]
@@ -451,9 +473,10 @@ def pose_vehicles(states: "VehicleStates") -> PosedVehicles:  # noqa: F821
         faces.append(m.faces + offset)
         refl.append(m.face_reflectivity)
         inst.append(np.full(len(m.faces), i, dtype=np.int32))
+        vinst.append(np.full(len(m.vertices), i, dtype=np.int32))
         offset += len(m.vertices)
     return PosedVehicles(np.concatenate(verts), np.concatenate(faces), np.concatenate(norms), np.concatenate(cols),
-                         np.concatenate(refl), np.concatenate(inst))
+                         np.concatenate(refl), np.concatenate(inst), np.concatenate(vinst))
 
 
 def shadow_mesh(boxes: np.ndarray, sun_direction: np.ndarray, z: float = 0.005,

@@ -103,7 +103,7 @@ def sky_dome(lighting: Lighting, radius: float, centre: np.ndarray, segments: in
             a, b = i * segments + j, i * segments + (j + 1) % segments
             c, d = a + segments, b + segments
             faces += [[a, c, b], [b, c, d]]  # wound to face the centre
-    rgba = np.concatenate([colors, np.ones((len(colors), 1))], 1).astype(np.float32)
+    rgba = np.concatenate([colors, np.zeros((len(colors), 1))], 1).astype(np.float32)  # alpha 0: no vehicle
     return _mesh(verts * radius + centre, np.array(faces), rgba)
 
 
@@ -195,7 +195,8 @@ class _TileRenderer(pyrender.Renderer):
         self._main_fb_ms = self._main_cb_ms = self._main_db_ms = None
         self._main_fb_dims = (None, None)
 
-    def _read_main_framebuffer(self, scene: pyrender.Scene, flags: int, rows: tuple[int, int] | None = None):
+    def _read_main_framebuffer(self, scene: pyrender.Scene, flags: int, rows: tuple[int, int] | None = None,
+                               alpha: bool = False):
         width, height = self._main_fb_dims
         y0, n = rows if rows is not None else (0, height)
         GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, self._main_fb)
@@ -206,10 +207,15 @@ class _TileRenderer(pyrender.Renderer):
             # GL_RGB: llvmpipe packs RGBA -> RGB about 3x faster than numpy's [..., :3] copy
             color = np.frombuffer(GL.glReadPixels(0, y0, width, n, GL.GL_RGB, GL.GL_UNSIGNED_BYTE),
                                   dtype=np.uint8).reshape(n, width, 3)
+        if alpha:
+            a = np.frombuffer(GL.glReadPixels(0, y0, width, n, GL.GL_ALPHA, GL.GL_UNSIGNED_BYTE),
+                              dtype=np.uint8).reshape(n, width)
+            return color, depth, a
         return color, depth
 
     def render_tiles(self, scene: pyrender.Scene, tiles: list, width: int, height: int, flags: int,
-                     clear: tuple[float, float, float, float], rows: tuple[int, int] | None = None):
+                     clear: tuple[float, float, float, float], rows: tuple[int, int] | None = None,
+                     alpha: bool = False):
         """Draw views into tiles of the framebuffer and read the buffer back.
 
         The projection is flipped vertically (and front faces are clockwise to match), so each
@@ -224,9 +230,11 @@ class _TileRenderer(pyrender.Renderer):
             flags: pyrender render flags (``FLAT``, optionally ``DEPTH_ONLY``).
             clear: background colour.
             rows: ``(first_row, num_rows)`` of the buffer to read back (default: all).
+            alpha: also read back the alpha channel (uint8), which carries instance ids.
 
         Returns:
-            RGB uint8 (None with ``DEPTH_ONLY``) and uint32 depth of the rows read.
+            RGB uint8 (None with ``DEPTH_ONLY``) and uint32 depth of the rows read, and the alpha
+            bytes when ``alpha``.
         """
         self._update_context(scene, flags)
         self._configure_main_framebuffer()
@@ -267,7 +275,24 @@ class _TileRenderer(pyrender.Renderer):
         if program is not None:
             program._unbind()
         GL.glFrontFace(GL.GL_CCW)
-        return self._read_main_framebuffer(scene, flags, rows)
+        return self._read_main_framebuffer(scene, flags, rows, alpha)
+
+
+@dataclass(frozen=True)
+class CameraFrame:
+    """The four views of one frame.
+
+    Attributes:
+        rgb: ``(K, H, W, 3)`` uint8.
+        depth: ``(K, H, W)`` float32 metres along each camera's optical axis, 0 where sky.
+        instance: ``(K, H, W)`` int32 index of the vehicle (row of the frame's ``VehicleStates``)
+            seen in each pixel, -1 for the static world and sky, -2 for a vehicle beyond the 254 one
+            view can tell apart; None when not requested.
+    """
+
+    rgb: np.ndarray
+    depth: np.ndarray
+    instance: np.ndarray | None = None
 
 
 class CameraRenderer:
@@ -314,6 +339,7 @@ class CameraRenderer:
         self._scene.add(self._static.mesh)
         self._vehicles: _Batch | None = None
         self._vehicle_node: pyrender.Node | None = None
+        self._instance_ids: list[np.ndarray] = [np.zeros(0, dtype=np.int32)] * self.num_cameras
         # depth read back as 32-bit unsigned z: metres = A / (B - z) (perspective depth inverted)
         scale = float(2**32 - 1)
         self._depth_a = np.float32(znear_m * zfar_m / (zfar_m - znear_m) * scale)
@@ -324,6 +350,7 @@ class CameraRenderer:
     def _build_static(self, world: World) -> _Batch:
         a = world.arrays()
         rgba = bake_lighting(a.vertex_normals, a.vertex_colors, self.lighting, a.vertices, self._eye)
+        rgba[:, 3] = 0.0  # alpha carries instance ids: 0 is the world
         chunks = [frustum_faces(a.vertices, a.faces, T, self._k, self.width, self.height, self.znear)
                   for T in self._cam_to_world]
         if self.prune_hidden:
@@ -360,9 +387,11 @@ class CameraRenderer:
     def set_vehicles(self, vehicles: VehicleStates | PosedVehicles, boxes: np.ndarray | None = None) -> None:
         """Replace the frame's vehicles (one primitive for all of them and their shadows).
 
-        ``boxes`` (N, 7) cull per camera and cast the shadows when ``vehicles`` are already posed;
-        with ``VehicleStates`` they are taken from the states. Without boxes every camera draws
-        every vehicle and there are no shadows.
+        Each camera gets the vertices of the vehicles inside its frustum, their alpha holding a
+        per-camera instance id (1..254; 0 is the world), so a view's alpha channel is an instance
+        mask. ``boxes`` (N, 7) cull and cast shadows when ``vehicles`` are already posed; with
+        ``VehicleStates`` they are taken from the states. Without boxes every camera draws every
+        vehicle and there are no shadows.
         """
         if isinstance(vehicles, PosedVehicles):
             posed = vehicles
@@ -371,21 +400,27 @@ class CameraRenderer:
         if self._vehicle_node is not None:
             self._scene.remove_node(self._vehicle_node)
             self._vehicle_node, self._vehicles = None, None
+        self._instance_ids = [np.zeros(0, dtype=np.int32)] * self.num_cameras
         if not len(posed):
             return
+        n = int(posed.vertex_instance.max()) + 1
         verts, faces = posed.vertices, posed.faces
-        owner = posed.face_instance
-        rgba = bake_lighting(posed.vertex_normals, posed.vertex_colors, self.lighting, verts, self._eye)
+        v_owner, f_owner = posed.vertex_instance, posed.face_instance
+        rgb = bake_lighting(posed.vertex_normals, posed.vertex_colors, self.lighting, verts, self._eye)[:, :3]
+        is_vehicle = np.ones(len(verts), dtype=bool)
+        seen = np.ones((self.num_cameras, n), dtype=bool)
         if boxes is not None:
             boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 7)
             if self.lighting.shadows:
                 sv, sf = shadow_mesh(boxes, self.lighting.sun_direction)
                 shade = bake_lighting(np.tile([[0.0, 0.0, 1.0]], (len(sv), 1)), np.tile([ASPHALT.color], (len(sv), 1)),
-                                      self.lighting, sv, self._eye, sun=False)
-                owner = np.concatenate([owner, np.repeat(np.arange(len(boxes)), 12)])
+                                      self.lighting, sv, self._eye, sun=False)[:, :3]
+                f_owner = np.concatenate([f_owner, np.repeat(np.arange(len(boxes)), 12)])
+                v_owner = np.concatenate([v_owner, np.repeat(np.arange(len(boxes)), 24)])
                 faces = np.concatenate([faces, sf + len(verts)])
                 verts = np.concatenate([verts, sv])
-                rgba = np.concatenate([rgba, shade])
+                rgb = np.concatenate([rgb, shade])
+                is_vehicle = np.concatenate([is_vehicle, np.zeros(len(sv), dtype=bool)])
             # a vehicle (with its shadow's reach) is culled where all 8 corners and the shadow's
             # far corners lie outside one frustum plane
             reach = box_corners(boxes)
@@ -393,15 +428,34 @@ class CameraRenderer:
             shadow_tip = reach[:, :4].copy()
             shadow_tip[..., :2] += offset * boxes[:, 5:6, None]
             pts = np.concatenate([reach, shadow_tip], 1)  # (N, 12, 3)
-            lists = []
-            for T in self._cam_to_world:
+            for k, T in enumerate(self._cam_to_world):
                 out = frustum_outside(pts, T, self._k, self.width, self.height, self.znear)  # (N, 12, 5)
-                seen = ~np.all(out, axis=1).any(axis=1)
-                lists.append(faces[seen[owner]])
-        else:
-            lists = [faces] * self.num_cameras
-        self._vehicles = _batch(verts, rgba, lists)
+                seen[k] = ~np.all(out, axis=1).any(axis=1)
+        all_v, all_c, lists, start = [], [], [], 0
+        for k in range(self.num_cameras):
+            ids = np.flatnonzero(seen[k]).astype(np.int32)
+            local = np.zeros(n, dtype=np.float32)
+            local[ids] = np.minimum(np.arange(1, len(ids) + 1), 255)
+            vmask = seen[k][v_owner]
+            remap = np.cumsum(vmask) - 1 + start
+            alpha = np.where(is_vehicle[vmask], local[v_owner[vmask]], 0.0) / 255.0
+            all_v.append(verts[vmask])
+            all_c.append(np.concatenate([rgb[vmask], alpha[:, None]], 1))
+            lists.append(remap[faces[seen[k][f_owner]]])
+            start += int(vmask.sum())
+            self._instance_ids[k] = ids
+        self._vehicles = _batch(np.concatenate(all_v), np.concatenate(all_c), lists)
         self._vehicle_node = self._scene.add(self._vehicles.mesh)
+
+    def _instance_mask(self, alpha: np.ndarray, k: int, out: np.ndarray | None = None) -> np.ndarray:
+        """Alpha bytes of camera K -> ``(H, W)`` int32 vehicle index, -1 for the world and sky, -2 for
+        a vehicle past the 254 one view can name."""
+        lut = np.full(256, -1, dtype=np.int32)
+        ids = self._instance_ids[k] if self._vehicles is not None else np.zeros(0, dtype=np.int32)
+        lut[1:1 + min(len(ids), 254)] = ids[:254]
+        if len(ids) > 254:
+            lut[255] = -2
+        return np.take(lut, alpha, out=out)
 
     # ------------------------------------------------------------------ drawing
     def _tile(self, k: int) -> tuple[int, int]:
@@ -410,8 +464,7 @@ class CameraRenderer:
     def _cut(self, buffer: np.ndarray, k: int) -> np.ndarray:
         return buffer[k * self.height:(k + 1) * self.height]
 
-    def _draw(self, cameras: list[int], flags: int, rows: tuple[int, int] | None = None
-              ) -> tuple[np.ndarray | None, np.ndarray]:
+    def _draw(self, cameras: list[int], flags: int, rows: tuple[int, int] | None = None, alpha: bool = False):
         self._context.make_current()  # several renderers may share a thread
         tiles = []
         for k in cameras:
@@ -422,7 +475,7 @@ class CameraRenderer:
             draws.append((self._sky, 0, len(self._sky.primitives[0].indices)))
             tiles.append((*self._tile(k), self._poses[k], draws))
         return self._renderer.render_tiles(self._scene, tiles, self.width, self.height, flags,
-                                           (*self.lighting.sky_horizon, 1.0), rows)
+                                           (*self.lighting.sky_horizon, 0.0), rows, alpha)
 
     def render_view(self, k: int, depth_only: bool = False) -> tuple[np.ndarray | None, np.ndarray]:
         """Camera K of the current scene: ``rgb`` ``(H, W, 3)`` uint8 (None if ``depth_only``) and
@@ -442,12 +495,25 @@ class CameraRenderer:
             ``rgb`` ``(K, H, W, 3)`` uint8 and ``depth`` ``(K, H, W)`` float32 metres along each
             camera's optical axis (0 where sky).
         """
+        frame = self.render_frame(vehicles, boxes, instances=False)
+        return frame.rgb, frame.depth
+
+    def render_frame(self, vehicles: VehicleStates | PosedVehicles, boxes: np.ndarray | None = None,
+                     instances: bool = True) -> "CameraFrame":
+        """Like :meth:`render`, plus (with ``instances``) each view's instance mask (~2 ms more)."""
         self.set_vehicles(vehicles, boxes)
         K, H, W = self.num_cameras, self.height, self.width
-        color, zbuf = self._draw(list(range(K)), self._flags)
+        out = self._draw(list(range(K)), self._flags, alpha=instances)
+        color, zbuf = out[0], out[1]
         depth = self._linear_depth(zbuf).reshape(K, H, W)
         rgb = color.reshape(K, H, W, 3).copy()  # writable, owns its memory
-        return rgb, depth
+        mask = None
+        if instances:
+            alpha = out[2].reshape(K, H, W)
+            mask = np.empty((K, H, W), dtype=np.int32)
+            for k in range(K):
+                self._instance_mask(alpha[k], k, out=mask[k])
+        return CameraFrame(rgb, depth, mask)
 
     def _linear_depth(self, zbuf: np.ndarray) -> np.ndarray:
         """uint32 depth buffer -> float32 metres along the optical axis, 0 for sky (in place, 4 passes)."""

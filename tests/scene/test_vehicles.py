@@ -119,3 +119,20 @@ def test_pose_vehicles_batches_the_frame():
         np.testing.assert_allclose(local.max(0), [boxes[i, 3] / 2, boxes[i, 4] / 2, boxes[i, 5]], atol=1e-4)
     assert len(posed.face_reflectivity) == len(posed.faces)
     assert len(pose_vehicles(VehicleStates.empty())) == 0
+
+
+def test_visibility_samples_world_sit_on_the_boxes():
+    from roadside.scene.vehicles import visibility_samples_world
+
+    boxes = np.array([[5.0, 1.0, 0.75, 4.5, 1.8, 1.5, 0.3], [-20.0, 3.0, 1.6, 12.0, 2.55, 3.2, 2.0]])
+    states = VehicleStates(np.array(["a", "b"]), np.array(["car_0", "bus_0"]), np.array(["car", "bus"]), boxes,
+                           np.zeros((2, 3)), np.zeros(2))
+    pts, nrm = visibility_samples_world(states, n=64)
+    assert pts.shape == (2, 64, 3) and nrm.shape == (2, 64, 3)
+    for i in range(2):
+        T = np.linalg.inv(vehicle_to_world(boxes[i:i + 1])[0])
+        local = pts[i] @ T[:3, :3].T + T[:3, 3]
+        l, w, h = boxes[i, 3:6]
+        assert np.all(np.abs(local[:, 0]) <= l / 2 + 1e-4) and np.all(np.abs(local[:, 1]) <= w / 2 + 1e-4)
+        assert np.all((local[:, 2] >= -1e-4) & (local[:, 2] <= h + 1e-4))
+        np.testing.assert_allclose(np.linalg.norm(nrm[i], axis=1), 1.0, atol=1e-5)

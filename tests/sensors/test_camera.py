@@ -153,3 +153,64 @@ def test_pruning_hidden_static_triangles_changes_no_pixel(world, rig, renderer):
     assert sum(renderer.static_triangles) < 0.7 * sum(all_faces)
     assert np.mean(rgb != rgb_full) < 1e-4  # a handful of pixels on exact depth ties at most
     assert np.mean(np.abs(depth - depth_full) > 1e-3) < 1e-4
+
+
+def _visible_fraction(states, instance, rig, k, i, n=256):
+    """Share of vehicle i's front-facing visibility samples whose pixel in camera K shows vehicle i."""
+    from roadside.scene.vehicles import visibility_samples_world
+
+    pts, nrm = visibility_samples_world(states, n=n)
+    T = camera_to_world(rig, k)
+    eye = T[:3, 3]
+    facing = np.sum(nrm[i] * (eye - pts[i]), axis=1) > 0
+    cam = (pts[i][facing] - eye) @ T[:3, :3]  # world -> camera axes (x right, y down, z forward)
+    uv = cam[:, :2] / cam[:, 2:] * rig.camera.f_px + [rig.camera.cx_px, rig.camera.cy_px]
+    col, row = np.round(uv).astype(int).T
+    inside = (cam[:, 2] > 0) & (col >= 0) & (col < rig.camera.width_px) & (row >= 0) & (row < rig.camera.height_px)
+    return np.mean(instance[k][row[inside], col[inside]] == i)
+
+
+def test_instance_masks_and_visibility_samples_measure_occlusion(renderer, rig):
+    car = (15.0, -1.75, 4.5, 1.8, 1.5, "car")
+    bus = (9.0, -1.75, 12.0, 2.55, 3.2, "bus")
+
+    def frame(rows):
+        return VehicleStates(np.array([f"v{i}" for i in range(len(rows))]), np.array([f"{r[5]}_0" for r in rows]),
+                             np.array([r[5] for r in rows]),
+                             np.array([[r[0], r[1], r[4] / 2, r[2], r[3], r[4], 0.0] for r in rows]),
+                             np.full((len(rows), 3), 0.5), np.zeros(len(rows)))
+
+    alone = frame([car])
+    f = renderer.render_frame(alone)
+    assert f.instance.shape == f.depth.shape and f.instance.dtype == np.int32
+    assert set(np.unique(f.instance[2])) == {-1, 0} and set(np.unique(f.instance[[0, 1, 3]])) == {-1}
+    assert np.all(f.depth[2][f.instance[2] == 0] > 10)  # the car's pixels are the car's depth
+    assert _visible_fraction(alone, f.instance, rig, 2, 0) > 0.95
+    hidden = frame([car, bus])  # the bus stands between camera 2 and the car
+    f = renderer.render_frame(hidden)
+    assert _visible_fraction(hidden, f.instance, rig, 2, 0) < 0.2
+    assert _visible_fraction(hidden, f.instance, rig, 2, 1) > 0.95
+    rgb, depth = renderer.render(hidden)
+    np.testing.assert_array_equal(rgb, f.rgb)
+    np.testing.assert_array_equal(depth, f.depth)
+
+
+def test_instance_ids_index_the_frame_in_every_camera(world, renderer):
+    from roadside.scene.preview import queued_traffic
+
+    states = queued_traffic(world.layout, 30, np.random.default_rng(2))
+    f = renderer.render_frame(states)
+    seen = np.unique(f.instance)
+    assert seen[0] == -1 and len(seen) > 10 and seen.max() < len(states)
+    # every labelled pixel lies inside the projection of its vehicle's box in that camera
+    calib = calib_from_rig(renderer.rig)
+    for k in range(4):
+        for i in np.unique(f.instance[k][f.instance[k] >= 0])[:8]:
+            box = states.boxes[i].copy()
+            box[:3] = transform_points(world_to_lidar(renderer.rig), box[None, :3])[0]
+            ref = box_corners(box) @ calib.Tr_velo_to_cam[:, :3].T
+            cam = ref @ calib.reference_to_camera(k)[:, :3].T
+            bbox, _, _ = boxes_to_image_2d(cam[None], calib.intrinsics(k), 640, 480)
+            rows, cols = np.nonzero(f.instance[k] == i)
+            l, t, r, b = bbox[0]
+            assert cols.min() >= l - 1 and cols.max() <= r + 1 and rows.min() >= t - 1 and rows.max() <= b + 1
