@@ -15,15 +15,15 @@ from roadside.scene.layout import Lane, RoadLayout
 from roadside.scene.meshkit import (
     PartCollector,
     dashed_ribbon_mesh,
+    densify,
     polygon_mesh,
+    polyline_length,
     prism_mesh,
     quad_mesh,
     ribbon_mesh,
-    sub_polyline,
-    polyline_length,
-    densify,
     smooth_noise,
     star_polygon_mesh,
+    sub_polyline,
 )
 
 PAINT_Z = 0.01

@@ -219,10 +219,13 @@ def _van(l: float, w: float, h: float) -> _Builder:
     bld.add(cabin["front"], GLASS)
     # cab side windows and a rear window band, 1 cm proud of the (narrowing) upper body
     x0, x1 = Lb - hood - 0.75 * 0.35, Lb - hood - 1.5
+    def side_y(side: float, z: float) -> float:  # 1 cm outside the upper body, which narrows upwards
+        return side * (body_hw - 0.05 * body_hw * (z - belt) / (h - belt) + 0.01)
+
     for side in (-1.0, 1.0):
         zlo, zhi = belt + 0.12, h - 0.18
-        yw = lambda z: side * (body_hw + (body_hw * 0.95 - body_hw) * (z - belt) / (h - belt) + 0.01)  # noqa: E731
-        pts = np.array([[x1, yw(zlo), zlo], [x0, yw(zlo), zlo], [x0 - 0.2, yw(zhi), zhi], [x1, yw(zhi), zhi]])
+        pts = np.array([[x1, side_y(side, zlo), zlo], [x0, side_y(side, zlo), zlo], [x0 - 0.2, side_y(side, zhi), zhi],
+                        [x1, side_y(side, zhi), zhi]])
         tri = np.array([[0, 1, 2], [0, 2, 3]]) if side < 0 else np.array([[0, 2, 1], [0, 3, 2]])
         bld.add((pts, tri), GLASS)
     for x in (L - 0.17 * l, -L + 0.2 * l):
