@@ -411,6 +411,8 @@ class CameraRenderer:
         seen = np.ones((self.num_cameras, n), dtype=bool)
         if boxes is not None:
             boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 7)
+            if len(boxes) != n:
+                raise ValueError(f"{len(boxes)} boxes for {n} posed vehicles: pass the frame's own boxes")
             if self.lighting.shadows:
                 sv, sf = shadow_mesh(boxes, self.lighting.sun_direction)
                 shade = bake_lighting(np.tile([[0.0, 0.0, 1.0]], (len(sv), 1)), np.tile([ASPHALT.color], (len(sv), 1)),
