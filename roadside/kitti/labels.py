@@ -3,8 +3,9 @@
 Columns: ``type truncated occluded alpha left top right bottom h w l x y z rotation_y [score]``;
 ``(x, y, z)`` is the bottom centre of the box in the reference camera frame, ``h w l`` metres,
 ``rotation_y`` radians about the reference y axis, the 2D box in pixels of the image the file
-belongs to (zeros in ``label_velo``). Readers return column arrays, the shape every consumer
-(detectors, evaluator, fusion) works with.
+belongs to (zeros in ``label_velo``). 2D-only detections (the camera detector's predictions) carry
+KITTI's markers for the 3D columns: ``h w l = -1 -1 -1``, ``x y z = -1000``, ``rotation_y = -10``.
+Readers return column arrays, the shape every consumer (detectors, evaluator, fusion) works with.
 """
 
 from __future__ import annotations
@@ -20,6 +21,9 @@ from roadside.kitti.errors import KittiFormatError
 
 FIELDS = ("type", "truncated", "occluded", "alpha", "left", "top", "right", "bottom",
           "h", "w", "l", "x", "y", "z", "rotation_y", "score")
+#: ``h w l`` of a 2D-only detection (KITTI's devkit convention: ``-1 -1 -1``, location ``-1000`` x 3,
+#: ``rotation_y`` and ``alpha`` ``-10``); the only non-positive dimensions the reader accepts.
+NO_3D_DIMENSIONS = [-1.0, -1.0, -1.0]
 #: The classes our simulation labels (every motor vehicle; KITTI's own names where KITTI has one).
 VEHICLE_TYPES = ("Car", "Van", "Truck", "Bus")
 
@@ -112,9 +116,10 @@ def _parse_line(parts: list[str], path: Path, lineno: int, ncols: int) -> list:
         raise KittiFormatError(path, f"truncated must be in [0, 1], got {row[1]}", lineno, "truncated")
     if row[2] not in (-1, 0, 1, 2, 3):
         raise KittiFormatError(path, f"occluded must be 0, 1, 2 or 3, got {parts[2]}", lineno, "occluded")
-    for i in (8, 9, 10):
-        if row[i] <= 0:
-            raise KittiFormatError(path, f"dimension must be > 0, got {row[i]}", lineno, FIELDS[i])
+    if row[8:11] != NO_3D_DIMENSIONS:  # h = w = l = -1 marks a 2D-only detection, as in KITTI's devkit
+        for i in (8, 9, 10):
+            if row[i] <= 0:
+                raise KittiFormatError(path, f"dimension must be > 0, got {row[i]}", lineno, FIELDS[i])
     if row[6] < row[4] or row[7] < row[5]:
         raise KittiFormatError(path, "bbox right/bottom must not be less than left/top", lineno, "bbox")
     return row

@@ -58,3 +58,12 @@ def test_prediction_requires_score_column():
         parse_labels(KITTI_LINE, "p.txt", with_score=True)
     with pytest.raises(KittiFormatError, match=":2: mixed column counts"):
         parse_labels(KITTI_LINE + "\n" + KITTI_LINE + " 0.5\n", "p.txt")
+
+
+def test_2d_only_detection_markers_are_accepted():
+    line = "vehicle 0.00 -1 -10.00 10.00 20.00 50.00 40.00 -1.00 -1.00 -1.00 -1000.00 -1000.00 -1000.00 -10.00 0.9000"
+    labels = parse_labels(line, "p.txt", with_score=True)
+    np.testing.assert_allclose(labels.dimensions, [[-1, -1, -1]])
+    np.testing.assert_allclose(labels.bbox, [[10, 20, 50, 40]])
+    with pytest.raises(KittiFormatError, match=r"field h\): dimension must be > 0"):
+        parse_labels(line.replace("-1.00 -1.00 -1.00", "-1.00 1.00 1.00"), "p.txt")
