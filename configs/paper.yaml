@@ -1,3 +1,14 @@
 # The paper's values (Tables 2 and 5). The dataclass defaults are the paper's, so this profile
 # overrides nothing: it exists to name them. Detectors train at the paper's budget (GPU sized).
 name: paper
+# Camera detector, Table 5 (YOLOv5 column) and the YOLOv5 section: 1 class, lr 0.01, batch 16, 300 epochs,
+# image size 640, mosaic on. The paper does not name the model size; yolov5s is the YOLOv5 repository's default.
+detect2d:
+  model: yolov5s
+  single_class: true
+  train:
+    imgsz: 640
+    epochs: 300
+    batch: 16
+    lr0: 0.01
+    mosaic: 1.0

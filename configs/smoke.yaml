@@ -9,3 +9,16 @@ dataset:
   test_scenarios: 1
   warmup_s: 40
   record_every_steps: 20
+# Camera detector: a few epochs of YOLOv5n at 320 px, only to run every step of the path.
+detect2d:
+  model: yolov5n
+  train:
+    imgsz: 320
+    epochs: 3
+    batch: 8
+    warmup_epochs: 1
+    close_mosaic: 1
+    workers: 0
+    device: cpu
+  infer:
+    imgsz: 320

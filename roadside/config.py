@@ -23,6 +23,7 @@ from typing import Any
 
 import yaml
 
+from roadside.detect2d.config import Detect2DConfig
 from roadside.evaluate.config import EvalConfig
 from roadside.paths import CONFIGS_DIR
 
@@ -300,6 +301,7 @@ class Profile:
     dataset: DatasetConfig = field(default_factory=DatasetConfig)
     labels: LabelConfig = field(default_factory=LabelConfig)
     evaluate: EvalConfig = field(default_factory=EvalConfig)
+    detect2d: Detect2DConfig = field(default_factory=Detect2DConfig)
 
 
 # --------------------------------------------------------------------------- loading

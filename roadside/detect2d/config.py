@@ -1,0 +1,202 @@
+"""Configuration of the 2D detector: the ``detect2d`` section of a profile.
+
+Defaults are the paper's (Table 5, YOLOv5 column: 1 class, lr 0.01, batch 16, 300 epochs; the
+"YOLOv5-based RGB image detector" section: image size 640, mosaic augmentation). Where the paper
+is silent the defaults are those of the YOLOv5 repository's ``train.py`` (SGD with momentum 0.937,
+weight decay 5e-4, 3 warm-up epochs, final lr fraction 0.01). The ``cpu`` and ``smoke`` profiles
+shrink the model and the budget to this 2-core machine and to CI::
+
+    >>> from roadside.config import load_profile
+    >>> d = load_profile("paper").detect2d
+    >>> d.model, d.num_classes, d.train.lr0, d.train.batch, d.train.epochs, d.train.imgsz, d.train.mosaic
+    ('yolov5s', 1, 0.01, 16, 300, 640, 1.0)
+    >>> d.class_names
+    ('vehicle',)
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from roadside.kitti.labels import VEHICLE_TYPES
+
+#: The paper's single class: every motor vehicle (KITTI types Car, Van, Truck, Bus) is a "vehicle".
+SINGLE_CLASS_NAME = "vehicle"
+#: Model names ultralytics builds from its YAML files (scale letter last): yolov5n, yolov8s, yolo11n...
+_MODEL_NAME = re.compile(r"^yolo(v\d+|\d+)[nslmx]$")
+
+
+def _check(ok: bool, name: str, message: str) -> None:
+    from roadside.config import ConfigError  # late: roadside.config imports this module
+
+    if not ok:
+        raise ConfigError(f"{name}: {message}")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """How the detector is trained (ultralytics' trainer arguments of the same names).
+
+    Attributes:
+        imgsz: square training size in pixels (mosaic crops are ``imgsz x imgsz``); multiple of 32.
+        epochs: epochs to train (the paper's 300).
+        time_hours: if > 0, a wall-clock budget that replaces ``epochs`` (ultralytics' ``time``):
+            the run is stretched or cut to finish in that time, with the lr schedule scaled to it.
+        batch: images per optimiser step.
+        lr0, lrf: initial learning rate and final fraction of it (linear decay to ``lr0 * lrf``).
+        momentum, weight_decay, warmup_epochs: SGD settings as in YOLOv5.
+        optimizer: ``SGD`` (YOLOv5's, what the paper's lr refers to), ``AdamW`` or ``auto``
+            (ultralytics' choice; it ignores ``lr0``).
+        mosaic: probability of mosaic augmentation (four images in one); 0 turns it off.
+        close_mosaic: the last epochs trained without mosaic.
+        fliplr: probability of a horizontal flip.
+        patience: epochs without improvement of the validation fitness before stopping early.
+        workers: data-loader processes (ultralytics forces 0 on the CPU, where loading is not the bottleneck).
+        cache: keep decoded training images in RAM (about 0.9 MB per 640x480 image).
+        device: ``auto`` (first GPU, else CPU), ``cpu``, or a CUDA index such as ``0``.
+        seed: seed of initialisation, augmentation and sampling.
+        save_period: also keep ``weights/epochN.pt`` every that many epochs (``last.pt`` is always kept).
+        plots: draw ultralytics' training plots (label histograms, batches, curves).
+    """
+
+    imgsz: int = 640
+    epochs: int = 300
+    time_hours: float = 0.0
+    batch: int = 16
+    lr0: float = 0.01
+    lrf: float = 0.01
+    momentum: float = 0.937
+    weight_decay: float = 0.0005
+    warmup_epochs: float = 3.0
+    optimizer: str = "SGD"
+    mosaic: float = 1.0
+    close_mosaic: int = 10
+    fliplr: float = 0.5
+    patience: int = 100
+    workers: int = 8
+    cache: bool = False
+    device: str = "auto"
+    seed: int = 0
+    save_period: int = -1
+    plots: bool = False
+
+    def __post_init__(self) -> None:
+        _check(32 <= self.imgsz <= 4096 and self.imgsz % 32 == 0, "imgsz",
+               f"must be a multiple of 32 in [32, 4096], got {self.imgsz}")
+        _check(1 <= self.epochs <= 10_000, "epochs", f"must be in [1, 10000], got {self.epochs}")
+        _check(0 <= self.time_hours <= 1000, "time_hours", f"must be in [0, 1000], got {self.time_hours}")
+        _check(1 <= self.batch <= 1024, "batch", f"must be in [1, 1024], got {self.batch}")
+        _check(0 < self.lr0 <= 1, "lr0", f"must be in (0, 1], got {self.lr0}")
+        _check(0 < self.lrf <= 1, "lrf", f"must be in (0, 1], got {self.lrf}")
+        _check(0 <= self.momentum < 1, "momentum", f"must be in [0, 1), got {self.momentum}")
+        _check(0 <= self.weight_decay < 1, "weight_decay", f"must be in [0, 1), got {self.weight_decay}")
+        _check(0 <= self.warmup_epochs <= 100, "warmup_epochs", f"must be in [0, 100], got {self.warmup_epochs}")
+        _check(self.optimizer in ("SGD", "AdamW", "auto"), "optimizer",
+               f"must be SGD, AdamW or auto, got {self.optimizer!r}")
+        _check(0 <= self.mosaic <= 1, "mosaic", f"must be in [0, 1], got {self.mosaic}")
+        _check(0 <= self.close_mosaic <= 10_000, "close_mosaic", f"must be >= 0, got {self.close_mosaic}")
+        _check(0 <= self.fliplr <= 1, "fliplr", f"must be in [0, 1], got {self.fliplr}")
+        _check(1 <= self.patience <= 100_000, "patience", f"must be >= 1, got {self.patience}")
+        _check(0 <= self.workers <= 64, "workers", f"must be in [0, 64], got {self.workers}")
+        _check(self.device == "auto" or self.device == "cpu" or bool(re.fullmatch(r"\d+(,\d+)*", self.device)),
+               "device", f"must be auto, cpu or CUDA indices like 0 or 0,1; got {self.device!r}")
+        _check(self.save_period == -1 or self.save_period >= 1, "save_period",
+               f"must be -1 (off) or >= 1, got {self.save_period}")
+
+
+@dataclass(frozen=True)
+class InferConfig:
+    """How the detector runs on new images (prediction files, benchmark, the online loop).
+
+    Attributes:
+        imgsz: the long image side is scaled to this many pixels; the short side keeps the aspect
+            ratio and is padded only up to a multiple of 32 (rectangular inference: a 640x480
+            camera image runs at 640x480, not letterboxed to 640x640).
+        conf: confidence threshold of the kept boxes. Low (0.001) for prediction files an AP is
+            computed from; the fusion applies its own operating threshold.
+        iou: IoU threshold of non-maximum suppression (ultralytics' validation default 0.7).
+        max_det: most boxes kept per image.
+        backend: ``torch`` (PyTorch eager) or ``onnx`` (ONNX Runtime on the CPU, model exported once).
+        precision: ``fp32``, ``bf16`` (CPU autocast with channels-last; fast on AMX CPUs) or ``auto``
+            (bf16 where the CPU has AMX tiles, else fp32). ``torch`` backend only.
+        threads: intra-op CPU threads (0: leave the library's default).
+    """
+
+    imgsz: int = 640
+    conf: float = 0.001
+    iou: float = 0.7
+    max_det: int = 300
+    backend: str = "torch"
+    precision: str = "auto"
+    threads: int = 0
+
+    def __post_init__(self) -> None:
+        _check(32 <= self.imgsz <= 4096 and self.imgsz % 32 == 0, "imgsz",
+               f"must be a multiple of 32 in [32, 4096], got {self.imgsz}")
+        _check(0 <= self.conf < 1, "conf", f"must be in [0, 1), got {self.conf}")
+        _check(0 < self.iou <= 1, "iou", f"must be in (0, 1], got {self.iou}")
+        _check(1 <= self.max_det <= 100_000, "max_det", f"must be in [1, 100000], got {self.max_det}")
+        _check(self.backend in ("torch", "onnx"), "backend", f"must be torch or onnx, got {self.backend!r}")
+        _check(self.precision in ("fp32", "bf16", "auto"), "precision",
+               f"must be fp32, bf16 or auto, got {self.precision!r}")
+        _check(0 <= self.threads <= 256, "threads", f"must be in [0, 256], got {self.threads}")
+
+
+@dataclass(frozen=True)
+class Detect2DConfig:
+    """The camera detector: which model, which classes and cameras, how it is trained and run.
+
+    Attributes:
+        model: an ultralytics model built from its YAML, with random weights (never a ``.pt``):
+            ``yolov5n``/``yolov5s``... (ultralytics' v5 family, see :mod:`roadside.detect2d`), or
+            for comparisons ``yolov8n``, ``yolo11n``...; or a path to a model YAML file.
+        single_class: the paper's one class ``vehicle`` for every KITTI vehicle type; False trains
+            one class per type of :data:`roadside.kitti.labels.VEHICLE_TYPES`.
+        cameras: the cameras whose images make up the dataset (each image is one sample).
+        train: :class:`TrainConfig`.
+        infer: :class:`InferConfig`.
+    """
+
+    model: str = "yolov5s"
+    single_class: bool = True
+    cameras: tuple[int, ...] = (0, 1, 2, 3)
+    train: TrainConfig = field(default_factory=TrainConfig)
+    infer: InferConfig = field(default_factory=InferConfig)
+
+    def __post_init__(self) -> None:
+        is_yaml = self.model.endswith((".yaml", ".yml"))
+        _check(not self.model.endswith(".pt"), "model",
+               f"{self.model!r} names a weights file; models are built from YAML and trained from scratch here")
+        _check(is_yaml or bool(_MODEL_NAME.match(self.model)), "model",
+               f"expected an ultralytics model name such as yolov5n, yolov5s, yolov8n, yolo11n "
+               f"or a path to a model YAML, got {self.model!r}")
+        _check(len(self.cameras) >= 1 and len(set(self.cameras)) == len(self.cameras)
+               and all(0 <= k < 8 for k in self.cameras), "cameras",
+               f"need distinct camera indices in [0, 8), got {self.cameras}")
+
+    @property
+    def model_yaml(self) -> str:
+        """What ultralytics builds the network from: ``yolov5n.yaml`` or the given YAML path."""
+        return self.model if self.model.endswith((".yaml", ".yml")) else f"{self.model}.yaml"
+
+    @property
+    def model_name(self) -> str:
+        """Short name of the model for run folders and tables (``yolov5n``; a YAML path's stem)."""
+        return Path(self.model).stem
+
+    @property
+    def class_names(self) -> tuple[str, ...]:
+        """Class id -> name: ``('vehicle',)`` or the KITTI vehicle types."""
+        return (SINGLE_CLASS_NAME,) if self.single_class else VEHICLE_TYPES
+
+    @property
+    def num_classes(self) -> int:
+        return len(self.class_names)
+
+    def class_of_type(self, kitti_type: str) -> int | None:
+        """Class id of a KITTI object type, or None for a type the detector does not learn (``DontCare``...)."""
+        if kitti_type not in VEHICLE_TYPES:
+            return None
+        return 0 if self.single_class else VEHICLE_TYPES.index(kitti_type)

@@ -1,0 +1,148 @@
+"""Ultralytics in offline mode: set up once, here, before ``ultralytics`` is first imported.
+
+Nothing may be fetched at run time (the machine has no internet, and a user's results must not
+depend on a hub), yet a stock ``ultralytics`` reaches for the network in several places: a DNS
+probe at import (``is_online``), anonymous usage events (``settings['sync']``), a download of
+``Arial.ttf`` the first time it draws a label, pip auto-updates of missing requirements, and on a
+GPU a download of ``yolo26n.pt`` for its AMP self-test. :func:`setup` closes each of them:
+
+- ``YOLO_OFFLINE=1`` before import, so ``ultralytics.utils.ONLINE`` is False (no DNS probe,
+  no events, no auto-update);
+- ``YOLO_CONFIG_DIR`` inside ``build/`` (``build/ultralytics``, as the Makefile sets it), so its
+  settings file and fonts live in the repository's ignored build folder, not in ``~/.config``;
+- settings ``sync=False``, every experiment-tracker integration off, and its ``runs``/``weights``/
+  ``datasets`` folders under that same build folder;
+- matplotlib's ``DejaVuSans.ttf`` copied to ``$YOLO_CONFIG_DIR/Ultralytics/Arial.ttf`` and
+  ``Arial.Unicode.ttf``, the two fonts ``ultralytics.utils.checks.check_font`` would download.
+
+Importing ultralytics also sets global numpy and torch print options; :func:`setup` puts them back.
+
+Every module of :mod:`roadside.detect2d` that needs ultralytics calls :func:`ultralytics_module`
+(or :func:`setup`) first and imports ultralytics inside the function, never at module level.
+The AMP self-test is handled where training starts (:mod:`roadside.detect2d.train`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+from types import ModuleType
+
+from roadside.atomic import write_with
+from roadside.paths import BUILD_DIR
+
+#: Default ``YOLO_CONFIG_DIR`` (the Makefile exports the same path).
+DEFAULT_CONFIG_DIR = BUILD_DIR / "ultralytics"
+#: Fonts ultralytics downloads on first use when it cannot find them in its config dir.
+FONTS = ("Arial.ttf", "Arial.Unicode.ttf")
+#: Settings written to ultralytics' settings.json (besides the folders).
+_SETTINGS = {
+    "sync": False,
+    "clearml": False,
+    "comet": False,
+    "dvc": False,
+    "mlflow": False,
+    "raytune": False,
+    "tensorboard": False,
+    "wandb": False,
+    "vscode_msg": False,
+    "openvino_msg": False,
+}
+
+_done = False
+
+
+class OfflineSetupError(RuntimeError):
+    """Ultralytics could not be put into offline mode (imported too early, or its config dir is unusable)."""
+
+
+def config_dir() -> Path:
+    """The ``YOLO_CONFIG_DIR`` in use: the environment's if set, else ``build/ultralytics``."""
+    return Path(os.environ.get("YOLO_CONFIG_DIR", str(DEFAULT_CONFIG_DIR))).expanduser()
+
+
+def _local_font() -> Path:
+    import matplotlib
+
+    font = Path(matplotlib.get_data_path()) / "fonts" / "ttf" / "DejaVuSans.ttf"
+    if not font.is_file():
+        raise OfflineSetupError(f"{font}: matplotlib's DejaVuSans.ttf is missing; it stands in for Arial.ttf")
+    return font
+
+
+def install_fonts(user_dir: Path) -> list[Path]:
+    """Copy matplotlib's DejaVuSans.ttf to ``user_dir / name`` for each of :data:`FONTS` (atomic, once)."""
+    user_dir.mkdir(parents=True, exist_ok=True)
+    source = _local_font()
+    out = []
+    for name in FONTS:
+        target = user_dir / name
+        if not target.is_file() or target.stat().st_size != source.stat().st_size:
+            write_with(target, lambda tmp: shutil.copyfile(source, tmp))
+        out.append(target)
+    return out
+
+
+@contextlib.contextmanager
+def _keep_print_options() -> Iterator[None]:
+    """Undo the global numpy/torch print options ``import ultralytics`` sets (they change every array's repr)."""
+    import numpy as np
+    import torch
+    from torch._tensor_str import PRINT_OPTS
+
+    numpy_opts = np.get_printoptions()
+    torch_opts = {k: getattr(PRINT_OPTS, k) for k in ("precision", "threshold", "edgeitems", "linewidth", "sci_mode")}
+    try:
+        yield
+    finally:
+        np.set_printoptions(**numpy_opts)
+        torch.set_printoptions(**torch_opts)
+
+
+def setup() -> Path:
+    """Put ultralytics into offline mode (idempotent); returns its settings folder.
+
+    Raises:
+        OfflineSetupError: ultralytics was already imported online (import :mod:`roadside.detect2d`
+            modules first, or export ``YOLO_OFFLINE=1``), or it fell back to another config folder
+            because ``YOLO_CONFIG_DIR`` is not writable.
+    """
+    global _done
+    user_dir = config_dir() / "Ultralytics"
+    if _done:
+        return user_dir
+    if "ultralytics.utils" in sys.modules and sys.modules["ultralytics.utils"].ONLINE:
+        raise OfflineSetupError(
+            "ultralytics was imported before roadside.detect2d.offline.setup() and is in online mode; "
+            "call setup() before importing ultralytics (or export YOLO_OFFLINE=1)")
+    os.environ["YOLO_OFFLINE"] = "1"
+    os.environ.setdefault("YOLO_CONFIG_DIR", str(DEFAULT_CONFIG_DIR))
+    install_fonts(user_dir)
+
+    with _keep_print_options():
+        import ultralytics.utils as uu
+
+    if uu.ONLINE:
+        raise OfflineSetupError("ultralytics.utils.ONLINE is True although YOLO_OFFLINE=1 was set")
+    if Path(uu.USER_CONFIG_DIR).resolve() != user_dir.resolve():
+        raise OfflineSetupError(f"ultralytics uses {uu.USER_CONFIG_DIR} instead of {user_dir}: "
+                                f"is {config_dir()} writable?")
+    base = config_dir()
+    wanted = {**_SETTINGS, "runs_dir": str(base / "runs"), "weights_dir": str(base / "weights"),
+              "datasets_dir": str(base / "datasets")}
+    if any(uu.SETTINGS.get(k) != v for k, v in wanted.items()):
+        uu.SETTINGS.update(wanted)
+    _done = True
+    return user_dir
+
+
+def ultralytics_module() -> ModuleType:
+    """``import ultralytics`` after :func:`setup` (the one way this package imports it)."""
+    setup()
+    import ultralytics
+
+    return ultralytics
