@@ -1,0 +1,285 @@
+"""Training: ultralytics' detection trainer on our dataset view, resumable, with our own records.
+
+A run folder (default ``build/detect2d/runs/<profile>-<model>``) holds::
+
+    RUN/weights/last.pt, best.pt     ultralytics' checkpoints (pickled; read only by ultralytics, to resume)
+    RUN/detector_last.pt             our weights-only checkpoints (see roadside.detect2d.model), written
+    RUN/detector_best.pt             after every epoch / every new best, loaded with weights_only=True
+    RUN/curve.csv                    one row per finished epoch: losses, precision, recall, mAP (fractions),
+                                     learning rate, seconds; rewritten atomically, one row per epoch even
+                                     when an epoch was repeated after an interruption
+    RUN/state.json                   config of the run, epochs done, finished flag
+    RUN/results.csv, args.yaml       ultralytics' own log and arguments
+
+:func:`train` resumes from ``weights/last.pt`` when the run folder holds an unfinished run with
+the same configuration, returns at once when it holds a finished one, and refuses to mix a
+different configuration into an existing run.
+
+The network is built from the model YAML with ``pretrained=False``: no weights are loaded or
+fetched. On a GPU, ultralytics' AMP self-test would download ``yolo26n.pt``; it is replaced for the
+duration of training by :func:`offline_amp_check`, which compares FP32 and autocast outputs of the
+model being trained instead.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import io
+import json
+import shutil
+import time
+from collections.abc import Callable, Iterator
+from copy import deepcopy
+from dataclasses import dataclass
+from pathlib import Path
+
+import torch
+
+from roadside.atomic import write_text_atomic
+from roadside.config import to_dict
+from roadside.detect2d import offline
+from roadside.detect2d.config import Detect2DConfig
+from roadside.detect2d.dataset import YoloView, build_yolo_view
+from roadside.detect2d.model import save_weights
+from roadside.paths import BUILD_DIR
+
+CURVE_COLUMNS = ("epoch", "epoch_s", "train_box_loss", "train_cls_loss", "train_dfl_loss", "precision", "recall",
+                 "map50", "map50_95", "val_box_loss", "val_cls_loss", "val_dfl_loss", "lr")
+
+
+class RunConfigMismatch(ValueError):
+    """An existing run folder was trained with a different configuration."""
+
+
+@dataclass(frozen=True)
+class TrainResult:
+    """What a finished (or resumed-to-the-end) training run left.
+
+    Attributes:
+        run_dir: the run folder.
+        weights: ``detector_best.pt`` (weights-only; :func:`roadside.detect2d.model.load_weights`).
+        last_weights: ``detector_last.pt``.
+        curve: ``curve.csv`` (see :data:`CURVE_COLUMNS`).
+        epochs: epochs trained in all.
+        train_minutes: sum of the epochs' wall-clock time (training and per-epoch validation).
+        final: the last row of the curve.
+        view: the dataset view trained on.
+    """
+
+    run_dir: Path
+    weights: Path
+    last_weights: Path
+    curve: Path
+    epochs: int
+    train_minutes: float
+    final: dict[str, float]
+    view: YoloView
+
+
+def default_run_dir(profile_name: str, cfg: Detect2DConfig) -> Path:
+    """``build/detect2d/runs/<profile>-<model>``."""
+    return BUILD_DIR / "detect2d" / "runs" / f"{profile_name}-{cfg.model_name}"
+
+
+def run_signature(cfg: Detect2DConfig, view: YoloView) -> dict:
+    """What must match for a run to be resumed: model, classes, cameras, training settings but the device."""
+    train = to_dict(cfg.train)
+    train.pop("device")
+    train.pop("workers")
+    return {"model": cfg.model, "names": list(cfg.class_names), "cameras": list(cfg.cameras), "train": train,
+            "source": str(view.source)}
+
+
+def ultralytics_train_args(cfg: Detect2DConfig, view: YoloView, run_dir: Path) -> dict:
+    """Keyword arguments of ``YOLO.train`` for ``cfg`` (exposed for inspection and tests)."""
+    t = cfg.train
+    return {
+        "data": str(view.data_yaml), "save_dir": str(run_dir), "exist_ok": True, "pretrained": False,
+        "epochs": t.epochs, "time": t.time_hours if t.time_hours > 0 else None, "imgsz": t.imgsz, "batch": t.batch,
+        "lr0": t.lr0, "lrf": t.lrf, "momentum": t.momentum, "weight_decay": t.weight_decay,
+        "warmup_epochs": t.warmup_epochs, "optimizer": t.optimizer, "mosaic": t.mosaic, "close_mosaic": t.close_mosaic,
+        "fliplr": t.fliplr, "patience": t.patience, "workers": t.workers, "cache": "ram" if t.cache else False,
+        "device": None if t.device == "auto" else t.device, "seed": t.seed, "deterministic": True,
+        "save_period": t.save_period, "plots": t.plots, "single_cls": False, "val": True, "verbose": True,
+    }
+
+
+# --------------------------------------------------------------------------- AMP self-test without a download
+
+
+def offline_amp_check(model: torch.nn.Module) -> bool:
+    """Whether mixed precision is safe for ``model``: FP32 and autocast outputs agree (GPU only; CPU -> False).
+
+    Stands in for ``ultralytics.utils.checks.check_amp``, which downloads a pretrained model to compare.
+    """
+    device = next(model.parameters()).device
+    if device.type != "cuda":
+        return False
+    net = deepcopy(model).eval()
+    gen = torch.Generator(device="cpu").manual_seed(0)
+    x = torch.rand(2, 3, 256, 256, generator=gen).to(device)
+    with torch.no_grad():
+        a = net(x)[0].float()
+        with torch.autocast("cuda"):
+            b = net(x)[0].float()
+    ok = bool(torch.isfinite(b).all()) and float((a - b).abs().max()) <= 1e-2 * max(float(a.abs().max()), 1.0)
+    return ok
+
+
+@contextlib.contextmanager
+def _no_download_amp_check() -> Iterator[None]:
+    import ultralytics.engine.trainer as trainer_module
+
+    original = trainer_module.check_amp
+    trainer_module.check_amp = offline_amp_check
+    try:
+        yield
+    finally:
+        trainer_module.check_amp = original
+
+
+# --------------------------------------------------------------------------- our records
+
+
+def _clean_key(key: str) -> str:
+    """``metrics/mAP50-95(B)`` -> ``map50_95``; ``train/box_loss`` -> ``train_box_loss``; ``lr/pg0`` -> ``lr_pg0``.
+
+    >>> [_clean_key(k) for k in ("metrics/mAP50-95(B)", "metrics/precision(B)", "train/box_loss", "lr/pg0")]
+    ['map50_95', 'precision', 'train_box_loss', 'lr_pg0']
+    """
+    key = key.replace("(B)", "").replace("metrics/", "").replace("/", "_").replace("-", "_")
+    return key.lower()
+
+
+def read_curve(path: str | Path) -> list[dict[str, float]]:
+    """Rows of a ``curve.csv`` as dicts of floats (``epoch`` as int); [] if the file does not exist."""
+    path = Path(path)
+    if not path.is_file():
+        return []
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    return [{k: (int(v) if k == "epoch" else float(v)) for k, v in row.items()} for row in rows]
+
+
+def _write_curve(path: Path, rows: list[dict[str, float]]) -> None:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=CURVE_COLUMNS, lineterminator="\n")
+    w.writeheader()
+    for row in rows:
+        w.writerow({k: (row[k] if k == "epoch" else f"{row[k]:.6g}") for k in CURVE_COLUMNS})
+    write_text_atomic(path, buf.getvalue())
+
+
+class _Recorder:
+    """Ultralytics callbacks that keep ``curve.csv``, our weights files and ``state.json`` up to date."""
+
+    def __init__(self, run_dir: Path, signature: dict, names: tuple[str, ...], imgsz: int):
+        self.run_dir, self.signature, self.names, self.imgsz = run_dir, signature, names, imgsz
+        self.t0 = time.perf_counter()
+
+    def on_train_epoch_start(self, trainer) -> None:
+        self.t0 = time.perf_counter()
+
+    def on_model_save(self, trainer) -> None:
+        epoch = int(trainer.epoch) + 1  # 1-based epochs done
+        values = {_clean_key(k): float(v) for k, v in
+                  {**trainer.label_loss_items(trainer.tloss, prefix="train"), **trainer.metrics}.items()}
+        row = {"epoch": epoch, "epoch_s": time.perf_counter() - self.t0, "lr": float(trainer.lr["lr/pg0"]),
+               **{k: values.get(k, float("nan")) for k in CURVE_COLUMNS if k not in ("epoch", "epoch_s", "lr")}}
+        curve = self.run_dir / "curve.csv"
+        rows = [r for r in read_curve(curve) if r["epoch"] < epoch] + [row]
+        net = trainer.ema.ema
+        save_weights(self.run_dir / "detector_last.pt", net, self.names, epoch, self.imgsz)
+        if trainer.best_fitness == trainer.fitness:
+            save_weights(self.run_dir / "detector_best.pt", net, self.names, epoch, self.imgsz)
+        _write_curve(curve, rows)
+        self._state(epochs_done=epoch, epochs=int(trainer.epochs), finished=False)
+
+    def on_train_end(self, trainer) -> None:
+        rows = read_curve(self.run_dir / "curve.csv")
+        self._state(epochs_done=rows[-1]["epoch"] if rows else 0, epochs=int(trainer.epochs), finished=True)
+
+    def _state(self, **kw) -> None:
+        write_text_atomic(self.run_dir / "state.json",
+                          json.dumps({"signature": self.signature, **kw}, indent=1) + "\n")
+
+    def attach(self, model) -> None:
+        for event in ("on_train_epoch_start", "on_model_save", "on_train_end"):
+            model.add_callback(event, getattr(self, event))
+
+
+def read_state(run_dir: str | Path) -> dict | None:
+    """``state.json`` of a run folder, or None."""
+    path = Path(run_dir) / "state.json"
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
+def _result(run_dir: Path, view: YoloView) -> TrainResult:
+    rows = read_curve(run_dir / "curve.csv")
+    if not rows:
+        raise RuntimeError(f"{run_dir}: training ended without a finished epoch (no curve.csv rows)")
+    return TrainResult(run_dir=run_dir, weights=run_dir / "detector_best.pt", last_weights=run_dir / "detector_last.pt",
+                       curve=run_dir / "curve.csv", epochs=int(rows[-1]["epoch"]),
+                       train_minutes=sum(r["epoch_s"] for r in rows) / 60.0, final=rows[-1], view=view)
+
+
+def train(cfg: Detect2DConfig, dataset_root: str | Path, run_dir: str | Path, resume: bool = True,
+          view_dir: str | Path | None = None, callbacks: dict[str, Callable] | None = None) -> TrainResult:
+    """Train (or resume, or just return) the detector of ``cfg`` on a KITTI dataset folder.
+
+    Args:
+        cfg: the ``detect2d`` section of a profile.
+        dataset_root: the KITTI dataset (its ``train`` split trains, ``val`` selects ``best``).
+        run_dir: the run folder (see the module docstring); :func:`default_run_dir` names one per profile.
+        resume: continue an unfinished run found in ``run_dir``; False starts over (deleting that run).
+        view_dir: where the dataset view goes (default: per dataset under ``build/detect2d/views``).
+        callbacks: extra ultralytics callbacks ``{event: fn(trainer)}``, run after this module's own
+            (so at ``on_model_save`` the epoch's records are already written).
+
+    Raises:
+        RunConfigMismatch: ``run_dir`` holds a run of another configuration (and ``resume`` is True).
+        FileExistsError: ``run_dir`` exists and is not a run folder.
+    """
+    offline.setup()
+    from ultralytics import YOLO
+
+    run_dir = Path(run_dir).resolve()
+    view = build_yolo_view(dataset_root, cfg, view_dir)
+    signature = run_signature(cfg, view)
+    state = read_state(run_dir)
+    last = run_dir / "weights" / "last.pt"
+    if state is not None and resume:
+        if state["signature"] != signature:
+            raise RunConfigMismatch(f"{run_dir}: holds a run of another configuration; use another run folder or "
+                                    f"resume=False to start over (run: {state['signature']}, now: {signature})")
+        if state.get("finished"):
+            return _result(run_dir, view)
+    if run_dir.exists() and any(run_dir.iterdir()):
+        resumable = resume and state is not None and last.is_file()
+        if not resumable:
+            if state is None and not (run_dir / "args.yaml").is_file():
+                raise FileExistsError(f"{run_dir}: exists and is not a training run folder; refusing to overwrite it")
+            shutil.rmtree(run_dir)
+    else:
+        resumable = False
+    run_dir.mkdir(parents=True, exist_ok=True)
+
+    recorder = _Recorder(run_dir, signature, cfg.class_names, cfg.train.imgsz)
+
+    def attach(model) -> None:
+        recorder.attach(model)
+        for event, fn in (callbacks or {}).items():
+            model.add_callback(event, fn)
+
+    with _no_download_amp_check():
+        if resumable:
+            model = YOLO(str(last), task="detect")
+            attach(model)
+            model.train(resume=str(last), data=str(view.data_yaml), save_dir=str(run_dir),
+                        device=ultralytics_train_args(cfg, view, run_dir)["device"], workers=cfg.train.workers)
+        else:
+            model = YOLO(cfg.model_yaml, task="detect")
+            attach(model)
+            model.train(**ultralytics_train_args(cfg, view, run_dir))
+    return _result(run_dir, view)

@@ -1,0 +1,97 @@
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from roadside.detect2d.model import load_weights
+from roadside.detect2d.predict import Detector
+from roadside.detect2d.train import (CURVE_COLUMNS, RunConfigMismatch, offline_amp_check, read_curve, read_state,
+                                     train, ultralytics_train_args)
+from tests.detect2d.conftest import TINY
+
+
+class Interrupt(Exception):
+    pass
+
+
+def _stop_after_first_epoch(trainer):
+    if trainer.epoch == 0:
+        raise Interrupt
+
+
+@pytest.mark.slow
+def test_tiny_run_leaves_checkpoints_and_curve(tiny_run):
+    run = tiny_run.run_dir
+    assert (run / "weights" / "last.pt").is_file() and (run / "weights" / "best.pt").is_file()
+    rows = read_curve(tiny_run.curve)
+    assert [r["epoch"] for r in rows] == [1, 2] and tuple(rows[0]) == CURVE_COLUMNS
+    assert all(np.isfinite(r["train_box_loss"]) and 0 <= r["map50"] <= 1 and r["epoch_s"] > 0 for r in rows)
+    assert tiny_run.epochs == 2 and tiny_run.train_minutes > 0
+    assert read_state(run)["finished"] is True
+    model = load_weights(tiny_run.weights)
+    assert model.names == ("vehicle",) and 1 <= model.trained_epochs <= 2 and model.train_imgsz == 64
+
+
+@pytest.mark.slow
+def test_trained_detector_runs_on_the_four_cameras(tiny_run, tiny_dataset):
+    from roadside.kitti.dataset import KittiDataset
+
+    ds = KittiDataset(tiny_dataset)
+    det = Detector.from_weights(tiny_run.weights, TINY.infer)
+    rows = det([ds.image("000008", k) for k in range(4)])
+    assert len(rows) == 4 and all(r.shape[1] == 6 for r in rows)
+    for r in rows:
+        assert (r[:, 5] >= TINY.infer.conf).all() and (r[:, 4] == 0).all()
+        assert (r[:, 0] >= 0).all() and (r[:, 0] <= 128).all() and (r[:, 2] >= 0).all()
+
+
+@pytest.mark.slow
+def test_interrupted_run_resumes_and_a_finished_run_returns(tiny_dataset, tmp_path):
+    run = tmp_path / "run"
+    with pytest.raises(Interrupt):
+        train(TINY, tiny_dataset, run, view_dir=tmp_path / "view", callbacks={"on_model_save": _stop_after_first_epoch})
+    first = read_curve(run / "curve.csv")
+    assert [r["epoch"] for r in first] == [1] and read_state(run)["finished"] is False
+    assert (run / "detector_last.pt").is_file()
+
+    epochs_run = []
+    result = train(TINY, tiny_dataset, run, view_dir=tmp_path / "view",
+                   callbacks={"on_train_epoch_start": lambda t: epochs_run.append(t.epoch + 1)})
+    assert epochs_run == [2]  # epoch 1 was not trained again
+    rows = read_curve(result.curve)
+    assert [r["epoch"] for r in rows] == [1, 2] and rows[0] == first[0]
+    assert read_state(run)["finished"] is True
+
+    again = train(TINY, tiny_dataset, run, view_dir=tmp_path / "view",
+                  callbacks={"on_train_epoch_start": lambda t: epochs_run.append(-1)})
+    assert epochs_run == [2] and again.epochs == 2
+
+    other = dataclasses.replace(TINY, train=dataclasses.replace(TINY.train, lr0=0.02))
+    with pytest.raises(RunConfigMismatch, match="another configuration"):
+        train(other, tiny_dataset, run, view_dir=tmp_path / "view")
+
+
+def test_refuses_to_overwrite_a_folder_that_is_not_a_run(tiny_dataset, tmp_path):
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "notes.txt").write_text("keep me")
+    with pytest.raises(FileExistsError, match="not a training run folder"):
+        train(TINY, tiny_dataset, tmp_path / "mine", view_dir=tmp_path / "view")
+    assert (tmp_path / "mine" / "notes.txt").read_text() == "keep me"
+
+
+def test_train_arguments_follow_the_profile(tiny_dataset, tmp_path):
+    from roadside.config import load_profile
+    from roadside.detect2d.dataset import build_yolo_view
+
+    cfg = load_profile("paper").detect2d
+    args = ultralytics_train_args(cfg, build_yolo_view(tiny_dataset, cfg, tmp_path / "v"), tmp_path / "r")
+    assert args["pretrained"] is False and args["single_cls"] is False
+    assert (args["lr0"], args["batch"], args["epochs"], args["imgsz"], args["mosaic"]) == (0.01, 16, 300, 640, 1.0)
+    assert args["optimizer"] == "SGD" and args["device"] is None and args["time"] is None
+
+
+def test_amp_check_needs_no_download():
+    net = torch.nn.Conv2d(3, 4, 3)
+    assert offline_amp_check(net) is False  # CPU: no AMP, and nothing was fetched to decide it
