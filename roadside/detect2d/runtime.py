@@ -1,0 +1,158 @@
+"""Where the network runs: PyTorch eager (FP32 or BF16 autocast, channels-last) or ONNX Runtime.
+
+Both runners map a ``(B, 3, H, W)`` float32 RGB batch in [0, 1] (H, W multiples of 32) to the raw
+head output ``(B, 4 + nc, A)`` (box centre, size in input pixels; class scores after the sigmoid),
+as a ``torch.Tensor`` for the shared non-maximum suppression in :mod:`roadside.detect2d.predict`.
+
+Measured on this 2-core AVX-512/AMX machine for yolov5n at 640x480: see ``benchmarks/bench_detect2d.py``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import tempfile
+import warnings
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from roadside.atomic import write_with
+from roadside.detect2d.config import InferConfig
+from roadside.detect2d.model import LoadedModel
+
+
+def cpu_has_amx() -> bool:
+    """Whether this CPU has AMX tiles (where BF16 convolutions run several times faster than FP32)."""
+    probe = getattr(torch.cpu, "_is_amx_tile_supported", None)
+    return bool(probe()) if probe is not None else False
+
+
+def resolve_precision(precision: str) -> str:
+    """``fp32`` or ``bf16`` for an :class:`InferConfig` precision (``auto``: bf16 where the CPU has AMX).
+
+    >>> resolve_precision("fp32")
+    'fp32'
+    """
+    if precision == "auto":
+        return "bf16" if cpu_has_amx() else "fp32"
+    return precision
+
+
+class TorchRunner:
+    """The fused PyTorch model on the CPU; ``bf16`` runs under ``torch.autocast`` with channels-last tensors."""
+
+    def __init__(self, model: LoadedModel, precision: str = "auto"):
+        self.precision = resolve_precision(precision)
+        self.channels_last = self.precision == "bf16"
+        self.net = model.net.to(memory_format=torch.channels_last) if self.channels_last else model.net
+
+    @property
+    def name(self) -> str:
+        return f"torch-{self.precision}"
+
+    def __call__(self, batch: np.ndarray) -> torch.Tensor:
+        x = torch.from_numpy(np.ascontiguousarray(batch))
+        if self.channels_last:
+            x = x.contiguous(memory_format=torch.channels_last)
+        with torch.inference_mode(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.precision == "bf16"):
+            out = self.net(x)
+        out = out[0] if isinstance(out, (tuple, list)) else out
+        return out.float()
+
+
+class _HeadOnly(torch.nn.Module):
+    """The detection model returning only the decoded head tensor (what is exported to ONNX)."""
+
+    def __init__(self, net: torch.nn.Module):
+        super().__init__()
+        self.net = net
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        out = self.net(x)
+        return out[0] if isinstance(out, (tuple, list)) else out
+
+
+def export_onnx(model: LoadedModel, path: str | Path, height: int = 480, width: int = 640, batch: int = 4,
+                dynamic: bool = True) -> Path:
+    """Export the fused network to ONNX (opset 17, TorchScript exporter), written atomically.
+
+    Args:
+        model: the network.
+        path: the ``.onnx`` file.
+        height, width, batch: the example input shape traced.
+        dynamic: batch, height and width as dynamic axes (else fixed to the example).
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    net = _HeadOnly(model.net.to(memory_format=torch.contiguous_format)).eval()
+    example = torch.zeros(batch, 3, height, width)
+    axes = {"images": {0: "batch", 2: "height", 3: "width"}, "output": {0: "batch", 2: "anchors"}} if dynamic else None
+
+    head = model.net.model[-1]
+
+    def write(tmp: Path) -> None:
+        # The legacy TorchScript exporter: the torch.export-based one needs onnxscript, not installed here.
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", category=DeprecationWarning)
+            warnings.filterwarnings("ignore", category=torch.jit.TracerWarning)
+            torch.onnx.export(net, (example,), str(tmp), input_names=["images"], output_names=["output"],
+                              opset_version=17, dynamic_axes=axes, dynamo=False)
+
+    # The head caches its anchor grid per input shape; ``dynamic`` makes the trace record the grid's
+    # construction from the feature-map shapes instead of baking the example's grid in as a constant.
+    was_dynamic = head.dynamic
+    head.dynamic = dynamic
+    try:
+        with torch.no_grad():
+            write_with(path, write)
+    finally:
+        head.dynamic = was_dynamic
+        head.shape = None
+    return path
+
+
+def _weights_digest(model: LoadedModel) -> str:
+    h = hashlib.sha256()
+    for v in model.net.state_dict().values():
+        h.update(v.detach().cpu().float().contiguous().numpy().tobytes())
+    return h.hexdigest()[:16]
+
+
+class OnnxRunner:
+    """ONNX Runtime on the CPU (all graph optimisations), from a cached export of the model's weights."""
+
+    def __init__(self, model: LoadedModel, threads: int = 0, cache_dir: str | Path | None = None,
+                 dynamic: bool = True, shape: tuple[int, int, int] = (4, 480, 640)):
+        import onnxruntime as ort
+
+        digest = _weights_digest(model)
+        folder = Path(cache_dir) if cache_dir is not None else Path(tempfile.gettempdir()) / f"roadside-onnx-{os.getuid()}"
+        tag = "dyn" if dynamic else "x".join(map(str, shape))
+        self.path = folder / f"{digest}-{tag}.onnx"
+        if not self.path.is_file():
+            export_onnx(model, self.path, height=shape[1], width=shape[2], batch=shape[0], dynamic=dynamic)
+        options = ort.SessionOptions()
+        options.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+        if threads > 0:
+            options.intra_op_num_threads = threads
+        self.session = ort.InferenceSession(str(self.path), options, providers=["CPUExecutionProvider"])
+        self.dynamic = dynamic
+
+    @property
+    def name(self) -> str:
+        return "onnxruntime-fp32" + ("" if self.dynamic else "-static")
+
+    def __call__(self, batch: np.ndarray) -> torch.Tensor:
+        (out,) = self.session.run(["output"], {"images": np.ascontiguousarray(batch, dtype=np.float32)})
+        return torch.from_numpy(out)
+
+
+def make_runner(model: LoadedModel, infer: InferConfig, cache_dir: str | Path | None = None) -> TorchRunner | OnnxRunner:
+    """The runner an :class:`InferConfig` asks for (sets the torch thread count if ``infer.threads`` > 0)."""
+    if infer.threads > 0:
+        torch.set_num_threads(infer.threads)
+    if infer.backend == "onnx":
+        return OnnxRunner(model, threads=infer.threads, cache_dir=cache_dir)
+    return TorchRunner(model, infer.precision)

@@ -1,0 +1,40 @@
+import numpy as np
+import pytest
+import torch
+
+from roadside.detect2d.model import untrained_model
+from roadside.detect2d.runtime import OnnxRunner, TorchRunner, resolve_precision
+
+
+@pytest.fixture(scope="module")
+def model():
+    torch.manual_seed(0)
+    return untrained_model("yolov5n.yaml", ("vehicle",))
+
+
+def test_bf16_is_close_to_fp32(model):
+    x = np.random.default_rng(0).random((2, 3, 96, 128), dtype=np.float32)
+    ref = TorchRunner(model, "fp32")(x)
+    bf = TorchRunner(model, "bf16")(x)
+    TorchRunner(model, "fp32")  # leaves the shared net usable in either memory format
+    assert ref.shape == bf.shape == (2, 5, 252)
+    boxes_err = (ref[:, :4] - bf[:, :4]).abs().max() / ref[:, :4].abs().max()
+    assert boxes_err < 0.05
+
+
+@pytest.mark.slow
+def test_onnx_matches_torch(model, tmp_path):
+    x = np.random.default_rng(1).random((4, 3, 96, 128), dtype=np.float32)
+    ref = TorchRunner(model, "fp32")(x)
+    runner = OnnxRunner(model, threads=1, cache_dir=tmp_path)
+    out = runner(x)
+    np.testing.assert_allclose(out.numpy(), ref.numpy(), rtol=1e-3, atol=1e-2)
+    small = np.ascontiguousarray(x[:1, :, :64, :96])  # dynamic batch and size: the anchor grid follows
+    np.testing.assert_allclose(runner(small).numpy(), TorchRunner(model, "fp32")(small).numpy(), rtol=1e-3, atol=1e-2)
+    assert len(list(tmp_path.glob("*.onnx"))) == 1
+    OnnxRunner(model, cache_dir=tmp_path)  # reuses the export of the same weights
+    assert len(list(tmp_path.glob("*.onnx"))) == 1
+
+
+def test_precision_names():
+    assert resolve_precision("bf16") == "bf16" and resolve_precision("auto") in ("bf16", "fp32")
