@@ -60,6 +60,7 @@ class YoloView:
         images: number of images per split.
         objects: number of label lines per split.
         names: class id -> name.
+        fingerprint: digest of what the view was built from (source, splits, label files, classes, cameras).
     """
 
     root: Path
@@ -68,6 +69,7 @@ class YoloView:
     images: dict[str, int]
     objects: dict[str, int]
     names: tuple[str, ...]
+    fingerprint: str = ""
 
     def image_dir(self, split: str) -> Path:
         return self.root / "images" / split
@@ -187,7 +189,8 @@ def load_view(view_dir: str | Path) -> YoloView:
         raise FileNotFoundError(f"{info_path}: no dataset view here (build one with build_yolo_view)")
     info = json.loads(info_path.read_text())
     return YoloView(root=view_dir, data_yaml=view_dir / "data.yaml", source=Path(info["source"]),
-                    images=info["images"], objects=info["objects"], names=tuple(info["names"]))
+                    images=info["images"], objects=info["objects"], names=tuple(info["names"]),
+                    fingerprint=info["fingerprint"])
 
 
 def build_yolo_view(dataset_root: str | Path, cfg: Detect2DConfig, out_dir: str | Path | None = None,

@@ -83,12 +83,13 @@ def default_run_dir(profile_name: str, cfg: Detect2DConfig) -> Path:
 
 
 def run_signature(cfg: Detect2DConfig, view: YoloView) -> dict:
-    """What must match for a run to be resumed: model, classes, cameras, training settings but the device."""
+    """What must match for a run to be resumed: model, classes, cameras, the data (view fingerprint), training
+    settings except the device and loader workers."""
     train = to_dict(cfg.train)
     train.pop("device")
     train.pop("workers")
     return {"model": cfg.model, "names": list(cfg.class_names), "cameras": list(cfg.cameras), "train": train,
-            "source": str(view.source)}
+            "source": str(view.source), "data": view.fingerprint}
 
 
 def ultralytics_train_args(cfg: Detect2DConfig, view: YoloView, run_dir: Path) -> dict:

@@ -10,6 +10,7 @@ from roadside.detect2d.predict import Detector
 from roadside.detect2d.train import (CURVE_COLUMNS, RunConfigMismatch, offline_amp_check, read_curve, read_state,
                                      train, ultralytics_train_args)
 from tests.detect2d.conftest import TINY
+from tests.detect2d.fixtures import write_tiny_dataset
 
 
 class Interrupt(Exception):
@@ -71,6 +72,19 @@ def test_interrupted_run_resumes_and_a_finished_run_returns(tiny_dataset, tmp_pa
     other = dataclasses.replace(TINY, train=dataclasses.replace(TINY.train, lr0=0.02))
     with pytest.raises(RunConfigMismatch, match="another configuration"):
         train(other, tiny_dataset, run, view_dir=tmp_path / "view")
+
+
+def test_signature_changes_with_the_data_but_not_the_device(tmp_path):
+    from roadside.detect2d.dataset import build_yolo_view
+    from roadside.detect2d.train import run_signature
+
+    data = write_tiny_dataset(tmp_path / "ds", {"train": 2, "val": 1})
+    before = run_signature(TINY, build_yolo_view(data, TINY, tmp_path / "v"))
+    on_gpu = dataclasses.replace(TINY, train=dataclasses.replace(TINY.train, device="0", workers=8))
+    assert run_signature(on_gpu, build_yolo_view(data, on_gpu, tmp_path / "v")) == before
+    label = data / "training" / "label_0" / "000000.txt"
+    label.write_text(label.read_text().splitlines()[0] + "\n")
+    assert run_signature(TINY, build_yolo_view(data, TINY, tmp_path / "v")) != before
 
 
 def test_refuses_to_overwrite_a_folder_that_is_not_a_run(tiny_dataset, tmp_path):
