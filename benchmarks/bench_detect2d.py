@@ -1,0 +1,112 @@
+"""Speed of the camera detector on this CPU: one image, and the four cameras of a frame.
+
+    python benchmarks/bench_detect2d.py [--profile cpu] [--weights PATH] [--repeats 10] [--quick]
+
+Uses the trained model of the profile (``build/detect2d/runs/<profile>-<model>/detector_best.pt``)
+when it exists, else an untrained network of the same architecture (the time of a forward pass
+does not depend on the weights; only NMS does a little, through the number of candidate boxes).
+Images: the profile dataset's test frames when present, else synthetic 640x480 images.
+
+Each variant (backend, precision, image size, batch) is timed end to end (letterbox, network,
+NMS, Eq. (8) rows), median of ``--repeats`` calls after warm-up. The last line is a JSON object:
+``fps_per_image`` (one image per call, the profile's inference settings), ``fps_4cams`` (frames of
+four cameras per second, the four images as one batch, the profile's settings), and every
+variant's numbers under ``variants``. The machine is shared: the load average before and after is
+reported, and each variant's fastest call (``ms_per_call_min``) beside the median.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import tempfile
+from dataclasses import replace
+
+import numpy as np
+import torch
+
+from roadside.config import load_profile
+from roadside.detect2d.model import count_parameters, load_weights, untrained_model
+from roadside.detect2d.runtime import resolve_precision
+from roadside.detect2d.speed import Variant, standard_variants, time_variant
+from roadside.detect2d.train import default_run_dir
+from roadside.paths import dataset_dir
+
+
+def _images(profile_name: str, cameras, width: int, height: int) -> tuple[list[np.ndarray], str]:
+    from roadside.kitti.dataset import KittiDataset
+
+    root = dataset_dir(profile_name)
+    if (root / "ImageSets" / "test.txt").is_file():
+        ds = KittiDataset(root)
+        frame = ds.frame_ids("test")[0]
+        return [ds.image(frame, k) for k in cameras], f"{root} test frame {frame}"
+    rng = np.random.default_rng(0)
+    imgs = []
+    for _ in cameras:
+        img = np.full((height, width, 3), 90, np.uint8)
+        img[: height // 3] = (150, 180, 210)
+        for _ in range(12):  # a few vehicle-sized blobs so NMS has something to do
+            x, y = int(rng.integers(0, width - 80)), int(rng.integers(height // 3, height - 40))
+            img[y:y + 40, x:x + 80] = rng.integers(0, 255, 3)
+        imgs.append(img)
+    return imgs, f"synthetic {width}x{height} (no dataset at {root})"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--profile", default="cpu")
+    parser.add_argument("--weights", help="detector weights (default: the profile's trained run)")
+    parser.add_argument("--repeats", type=int, default=8)
+    parser.add_argument("--threads", type=int, default=0, help="CPU threads for torch and ONNX Runtime (0: all cores)")
+    parser.add_argument("--quick", action="store_true", help="only the profile's own settings")
+    args = parser.parse_args()
+
+    profile = load_profile(args.profile)
+    cfg = profile.detect2d
+    weights = args.weights or default_run_dir(profile.name, cfg) / "detector_best.pt"
+    if os.path.isfile(weights):
+        model, note = load_weights(weights), f"trained weights {weights}"
+    else:
+        torch.manual_seed(0)
+        model = untrained_model(cfg.model_yaml, cfg.class_names)
+        note = (f"no trained model at {weights}: untrained {cfg.model_name} of the same architecture "
+                "(forward time does not depend on the weights)")
+        weights = None
+    cam = profile.rig.camera
+    images, source = _images(profile.name, cfg.cameras, cam.width_px, cam.height_px)
+    threads = args.threads or cfg.infer.threads or os.cpu_count() or 1
+    infer = replace(cfg.infer, threads=threads)
+    precision = resolve_precision(infer.precision)
+    own = [Variant("profile-b1", infer.backend, precision, infer.imgsz, 1),
+           Variant("profile-b4", infer.backend, precision, infer.imgsz, 4)]
+    variants = own if args.quick else own + standard_variants(infer.imgsz)
+    cache = tempfile.mkdtemp(prefix="bench-detect2d-onnx-")
+    results = {}
+    load_before = round(os.getloadavg()[0], 2)
+    for v in variants:
+        t = time_variant(model, infer, v, images, repeats=args.repeats, onnx_cache=cache)
+        results[v.name] = t.as_dict()
+        print(f"{v.name:24s} input {t.input_shape[1]}x{t.input_shape[0]} batch {v.batch}: "
+              f"{t.ms_per_call:7.1f} ms/call (min {t.ms_per_call_min:6.1f}) {t.ms_per_image:6.1f} ms/image "
+              f"{t.fps_4cams:5.1f} frames/s of 4 cams",
+              flush=True)
+    b1, b4 = results["profile-b1"], results["profile-b4"]
+    out = {
+        "fps_per_image": b1["fps_per_image"], "fps_4cams": b4["fps_4cams"],
+        "ms_per_image": b1["ms_per_image"], "ms_4cams": round(b4["ms_per_call"] * 4 / b4["batch"], 2),
+        "target_fps_4cams": 10.0, "meets_target": b4["fps_4cams"] >= 10.0,
+        "profile": profile.name, "model": cfg.model_name, "parameters": count_parameters(model.net),
+        "weights": None if weights is None else str(weights), "note": note, "images": source,
+        "settings": {"backend": infer.backend, "precision": precision, "imgsz": infer.imgsz, "conf": infer.conf},
+        "threads": torch.get_num_threads(), "cpu": platform.processor() or platform.machine(),
+        "load_avg_1min_before": load_before, "load_avg_1min_after": round(os.getloadavg()[0], 2),
+        "variants": results,
+    }
+    print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,134 @@
+"""How fast the camera detector runs: end-to-end time of one call (letterbox, network, NMS, Eq. (8) rows).
+
+A *variant* is a way to run the same weights (backend, precision, image size, batch). The four
+cameras of a frame can run as four calls of one image or one call of a batch of four;
+:func:`time_variant` measures either and reports the median over repeats, which is robust to
+the other jobs sharing this machine's two cores.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from roadside.detect2d.config import InferConfig
+from roadside.detect2d.model import LoadedModel
+from roadside.detect2d.predict import Detector, batch_input_shape
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One way of running the detector.
+
+    Attributes:
+        name: label in tables and the benchmark JSON.
+        backend, precision, imgsz: as in :class:`~roadside.detect2d.config.InferConfig`.
+        batch: images per call (4: the four cameras of a frame at once).
+        square: letterbox to ``imgsz x imgsz`` (ultralytics' default for a single non-square
+            image in older YOLOv5 code) instead of the rectangular ``imgsz`` long side.
+    """
+
+    name: str
+    backend: str = "torch"
+    precision: str = "fp32"
+    imgsz: int = 640
+    batch: int = 4
+    square: bool = False
+
+
+@dataclass(frozen=True)
+class Timing:
+    """Median times of a variant.
+
+    Attributes:
+        ms_per_call: median wall-clock milliseconds of one call of ``batch`` images.
+        ms_per_image: ``ms_per_call / batch``.
+        fps_4cams: frames of four cameras per second (``1000 / (ms_per_image * 4)``).
+        input_shape: ``(H, W)`` of the network input.
+        ms_per_call_min: fastest call: on a shared machine the closest to the machine's own speed.
+        cpu_ms_per_call: median CPU time of this process per call (all threads).
+    """
+
+    variant: Variant
+    ms_per_call: float
+    ms_per_image: float
+    fps_4cams: float
+    input_shape: tuple[int, int]
+    ms_per_call_min: float = float("nan")
+    cpu_ms_per_call: float = float("nan")
+
+    def as_dict(self) -> dict:
+        v = self.variant
+        return {"backend": v.backend, "precision": v.precision, "imgsz": v.imgsz, "batch": v.batch,
+                "square": v.square, "input": list(self.input_shape), "ms_per_call": round(self.ms_per_call, 2),
+                "ms_per_image": round(self.ms_per_image, 2), "fps_per_image": round(1000 / self.ms_per_image, 2),
+                "fps_4cams": round(self.fps_4cams, 2), "ms_per_call_min": round(self.ms_per_call_min, 2),
+                "cpu_ms_per_call": round(self.cpu_ms_per_call, 2)}
+
+
+def _square(images: Sequence[np.ndarray], imgsz: int) -> list[np.ndarray]:
+    """Pad each image (after scaling its long side to ``imgsz``) to a square, as a square letterbox does."""
+    import cv2
+
+    out = []
+    for img in images:
+        h, w = img.shape[:2]
+        r = imgsz / max(h, w)
+        if r != 1:
+            img = cv2.resize(img, (round(w * r), round(h * r)), interpolation=cv2.INTER_LINEAR)
+        canvas = np.full((imgsz, imgsz, 3), 114, np.uint8)
+        y, x = (imgsz - img.shape[0]) // 2, (imgsz - img.shape[1]) // 2
+        canvas[y:y + img.shape[0], x:x + img.shape[1]] = img
+        out.append(canvas)
+    return out
+
+
+def time_variant(model: LoadedModel, infer: InferConfig, variant: Variant, images: Sequence[np.ndarray],
+                 repeats: int = 10, warmup: int = 3, onnx_cache=None) -> Timing:
+    """Median time of ``variant`` on ``images`` (cycled to fill each batch), after ``warmup`` calls.
+
+    >>> import numpy as np, torch
+    >>> from roadside.detect2d.model import untrained_model
+    >>> m = untrained_model("yolov5n.yaml", ("vehicle",))
+    >>> t = time_variant(m, InferConfig(), Variant("tiny", imgsz=64, batch=2), [np.zeros((48, 64, 3), np.uint8)],
+    ...                  repeats=2, warmup=1)
+    >>> t.input_shape, t.ms_per_call > 0
+    ((64, 64), True)
+    """
+    cfg = replace(infer, backend=variant.backend, precision=variant.precision, imgsz=variant.imgsz)
+    detector = Detector(model, cfg, onnx_cache=onnx_cache)
+    batch = [images[i % len(images)] for i in range(variant.batch)]
+    if variant.square:
+        batch = _square(batch, variant.imgsz)
+    shape = batch_input_shape([b.shape[:2] for b in batch], variant.imgsz, model.stride)
+    for _ in range(warmup):
+        detector(batch)
+    times, cpu = [], []
+    for _ in range(repeats):
+        t0, c0 = time.perf_counter(), time.process_time()
+        detector(batch)
+        times.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+    ms = 1000 * statistics.median(times)
+    per_image = ms / variant.batch
+    return Timing(variant=variant, ms_per_call=ms, ms_per_image=per_image, fps_4cams=1000 / (4 * per_image),
+                  input_shape=shape, ms_per_call_min=1000 * min(times), cpu_ms_per_call=1000 * statistics.median(cpu))
+
+
+def standard_variants(imgsz: int = 640, smaller: int = 480) -> list[Variant]:
+    """The variants the benchmark compares, from the untuned baseline to the fastest settings."""
+    return [
+        Variant("fp32-square-b1", "torch", "fp32", imgsz, 1, square=True),
+        Variant("fp32-rect-b1", "torch", "fp32", imgsz, 1),
+        Variant("fp32-rect-b4", "torch", "fp32", imgsz, 4),
+        Variant("bf16cl-rect-b1", "torch", "bf16", imgsz, 1),
+        Variant("bf16cl-rect-b4", "torch", "bf16", imgsz, 4),
+        Variant("ort-rect-b1", "onnx", "fp32", imgsz, 1),
+        Variant("ort-rect-b4", "onnx", "fp32", imgsz, 4),
+        Variant(f"bf16cl-rect-b4-{smaller}", "torch", "bf16", smaller, 4),
+        Variant(f"ort-rect-b4-{smaller}", "onnx", "fp32", smaller, 4),
+    ]
