@@ -1,6 +1,6 @@
 """Speed of the camera detector on this CPU: one image, and the four cameras of a frame.
 
-    python benchmarks/bench_detect2d.py [--profile cpu] [--weights PATH] [--repeats 10] [--quick]
+    python benchmarks/bench_detect2d.py [--profile cpu] [--weights PATH] [--repeats 8] [--quick] [--compile]
 
 Uses the trained model of the profile (``build/detect2d/runs/<profile>-<model>/detector_best.pt``)
 when it exists, else an untrained network of the same architecture (the time of a forward pass
@@ -8,7 +8,8 @@ does not depend on the weights; only NMS does a little, through the number of ca
 Images: the profile dataset's test frames when present, else synthetic 640x480 images.
 
 Each variant (backend, precision, image size, batch) is timed end to end (letterbox, network,
-NMS, Eq. (8) rows), median of ``--repeats`` calls after warm-up. The last line is a JSON object:
+NMS, Eq. (8) rows), median of ``--repeats`` calls after warm-up, and its raw outputs are compared with
+PyTorch FP32 on the same input (``box_error``, ``score_error``; meaningful with trained weights). The last line is a JSON object:
 ``fps_per_image`` (one image per call, the profile's inference settings), ``fps_4cams`` (frames of
 four cameras per second, the four images as one batch, the profile's settings), and every
 variant's numbers under ``variants``. The machine is shared: the load average before and after is
@@ -60,6 +61,8 @@ def main() -> None:
     parser.add_argument("--profile", default="cpu")
     parser.add_argument("--weights", help="detector weights (default: the profile's trained run)")
     parser.add_argument("--repeats", type=int, default=8)
+    parser.add_argument("--compile", action="store_true",
+                        help="also time torch.compile (inductor) in BF16; its compilation takes 30-90 s here")
     parser.add_argument("--threads", type=int, default=0, help="CPU threads for torch and ONNX Runtime (0: all cores)")
     parser.add_argument("--quick", action="store_true", help="only the profile's own settings")
     args = parser.parse_args()
@@ -80,9 +83,10 @@ def main() -> None:
     threads = args.threads or cfg.infer.threads or os.cpu_count() or 1
     infer = replace(cfg.infer, threads=threads)
     precision = resolve_precision(infer.precision)
-    own = [Variant("profile-b1", infer.backend, precision, infer.imgsz, 1),
-           Variant("profile-b4", infer.backend, precision, infer.imgsz, 4)]
-    variants = own if args.quick else own + standard_variants(infer.imgsz)
+    own = [Variant("profile-b1", infer.backend, precision, infer.imgsz, 1, compile=infer.compile),
+           Variant("profile-b4", infer.backend, precision, infer.imgsz, 4, compile=infer.compile)]
+    variants = own if args.quick else own + [v for v in standard_variants(infer.imgsz)
+                                             if args.compile or not v.compile]
     cache = tempfile.mkdtemp(prefix="bench-detect2d-onnx-")
     results = {}
     load_before = round(os.getloadavg()[0], 2)
@@ -91,7 +95,7 @@ def main() -> None:
         results[v.name] = t.as_dict()
         print(f"{v.name:24s} input {t.input_shape[1]}x{t.input_shape[0]} batch {v.batch}: "
               f"{t.ms_per_call:7.1f} ms/call (min {t.ms_per_call_min:6.1f}) {t.ms_per_image:6.1f} ms/image "
-              f"{t.fps_4cams:5.1f} frames/s of 4 cams",
+              f"{t.fps_4cams:5.1f} frames/s of 4 cams  box err {t.box_error:.1e} score err {t.score_error:.1e}",
               flush=True)
     b1, b4 = results["profile-b1"], results["profile-b4"]
     out = {
@@ -100,7 +104,8 @@ def main() -> None:
         "target_fps_4cams": 10.0, "meets_target": b4["fps_4cams"] >= 10.0,
         "profile": profile.name, "model": cfg.model_name, "parameters": count_parameters(model.net),
         "weights": None if weights is None else str(weights), "note": note, "images": source,
-        "settings": {"backend": infer.backend, "precision": precision, "imgsz": infer.imgsz, "conf": infer.conf},
+        "settings": {"backend": infer.backend, "precision": precision, "imgsz": infer.imgsz, "conf": infer.conf,
+                     "compile": infer.compile},
         "threads": torch.get_num_threads(), "cpu": platform.processor() or platform.machine(),
         "load_avg_1min_before": load_before, "load_avg_1min_after": round(os.getloadavg()[0], 2),
         "variants": results,

@@ -122,6 +122,9 @@ class InferConfig:
         precision: ``fp32``, ``bf16`` (CPU autocast with channels-last; fast on AMX CPUs) or ``auto``
             (bf16 where the CPU has AMX tiles, else fp32). ``torch`` backend only.
         threads: intra-op CPU threads (0: leave the library's default).
+        compile: ``torch.compile`` the network (inductor, frozen weights; ``torch`` backend): about 15 %
+            faster in BF16 here, at the cost of ~30 s of compilation per process and input shape, and a
+            C++ compiler on the machine.
     """
 
     imgsz: int = 640
@@ -131,10 +134,12 @@ class InferConfig:
     backend: str = "torch"
     precision: str = "auto"
     threads: int = 0
+    compile: bool = False
 
     def __post_init__(self) -> None:
         _check(32 <= self.imgsz <= 4096 and self.imgsz % 32 == 0, "imgsz",
                f"must be a multiple of 32 in [32, 4096], got {self.imgsz}")
+        _check(not (self.compile and self.backend == "onnx"), "compile", "applies to the torch backend only")
         _check(0 <= self.conf < 1, "conf", f"must be in [0, 1), got {self.conf}")
         _check(0 < self.iou <= 1, "iou", f"must be in (0, 1], got {self.iou}")
         _check(1 <= self.max_det <= 100_000, "max_det", f"must be in [1, 100000], got {self.max_det}")

@@ -9,7 +9,9 @@ Pipeline, batched over the images of one call (the four cameras of a frame):
 1. letterbox: each image is scaled so its long side is ``imgsz`` and centre-padded (grey 114) only
    up to a multiple of the stride (32) -- rectangular inference: a 640x480 image runs at 640x480;
 2. the network (:mod:`roadside.detect2d.runtime`: PyTorch FP32/BF16 or ONNX Runtime);
-3. ultralytics' non-maximum suppression (confidence ``conf``, IoU ``iou``, at most ``max_det``);
+3. ultralytics' non-maximum suppression (confidence ``conf``, IoU ``iou``, at most ``max_det``), with
+   torchvision's C++ kernel (ultralytics falls back to a Python one, about 20x slower on the ~1,500
+   candidates per image an untrained model has at ``conf=0.001``, unless torchvision is imported);
 4. boxes back to original pixels, clipped to the image, as Eq. (8) rows.
 
 :func:`write_predictions` writes camera K's boxes of a frame as ``PRED/label_K/ID.txt`` with the 15
@@ -66,7 +68,10 @@ def batch_input_shape(sizes: Sequence[tuple[int, int]], imgsz: int, stride: int 
 
 
 def letterbox(images: Sequence[np.ndarray], imgsz: int, stride: int = 32) -> tuple[np.ndarray, list[Letterbox]]:
-    """``(B, 3, H, W)`` float32 network input in [0, 1] from ``(h, w, 3)`` uint8 RGB images, and each image's placement."""
+    """The ``(B, H, W, 3)`` uint8 network input batch from ``(h, w, 3)`` uint8 RGB images, and each image's placement.
+
+    The runners (:mod:`roadside.detect2d.runtime`) convert it to float in [0, 1].
+    """
     import cv2
 
     sizes = [img.shape[:2] for img in images]
@@ -83,8 +88,7 @@ def letterbox(images: Sequence[np.ndarray], imgsz: int, stride: int = 32) -> tup
         top, left = (H - nh) // 2, (W - nw) // 2
         batch[i, top:top + nh, left:left + nw] = resized
         boxes.append(Letterbox(scale=r, pad_x=left, pad_y=top, width=w, height=h))
-    x = batch.transpose(0, 3, 1, 2).astype(np.float32) * np.float32(1.0 / 255.0)
-    return x, boxes
+    return batch, boxes
 
 
 def eq8_rows(xyxy: np.ndarray, score: np.ndarray, cls: np.ndarray) -> np.ndarray:
@@ -113,6 +117,7 @@ def rows_to_xyxy(rows: np.ndarray) -> np.ndarray:
 def postprocess(raw: torch.Tensor, placements: Sequence[Letterbox], infer: InferConfig, num_classes: int) -> list[np.ndarray]:
     """NMS on the raw head output ``(B, 4 + nc, A)`` and Eq. (8) rows in each original image's pixels."""
     offline.setup()
+    import torchvision  # noqa: F401  ultralytics uses torchvision's C++ NMS only once torchvision is imported
     from ultralytics.utils.nms import non_max_suppression
 
     kept = non_max_suppression(raw, conf_thres=infer.conf, iou_thres=infer.iou, max_det=infer.max_det, nc=num_classes)

@@ -1,8 +1,10 @@
 """Where the network runs: PyTorch eager (FP32 or BF16 autocast, channels-last) or ONNX Runtime.
 
-Both runners map a ``(B, 3, H, W)`` float32 RGB batch in [0, 1] (H, W multiples of 32) to the raw
-head output ``(B, 4 + nc, A)`` (box centre, size in input pixels; class scores after the sigmoid),
-as a ``torch.Tensor`` for the shared non-maximum suppression in :mod:`roadside.detect2d.predict`.
+Both runners map a letterboxed ``(B, H, W, 3)`` uint8 RGB batch (H, W multiples of 32) to the raw head
+output ``(B, 4 + nc, A)`` (box centre, size in input pixels; class scores after the sigmoid), as a
+``torch.Tensor`` for the shared non-maximum suppression in :mod:`roadside.detect2d.predict`. Each
+does its own conversion to float in [0, 1]: for PyTorch, the NHWC batch viewed as NCHW already has
+channels-last strides, which the BF16 path wants, so no transpose is copied.
 
 Measured on this 2-core AVX-512/AMX machine for yolov5n at 640x480: see ``benchmarks/bench_detect2d.py``.
 """
@@ -40,28 +42,6 @@ def resolve_precision(precision: str) -> str:
     return precision
 
 
-class TorchRunner:
-    """The fused PyTorch model on the CPU; ``bf16`` runs under ``torch.autocast`` with channels-last tensors."""
-
-    def __init__(self, model: LoadedModel, precision: str = "auto"):
-        self.precision = resolve_precision(precision)
-        self.channels_last = self.precision == "bf16"
-        self.net = model.net.to(memory_format=torch.channels_last) if self.channels_last else model.net
-
-    @property
-    def name(self) -> str:
-        return f"torch-{self.precision}"
-
-    def __call__(self, batch: np.ndarray) -> torch.Tensor:
-        x = torch.from_numpy(np.ascontiguousarray(batch))
-        if self.channels_last:
-            x = x.contiguous(memory_format=torch.channels_last)
-        with torch.inference_mode(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.precision == "bf16"):
-            out = self.net(x)
-        out = out[0] if isinstance(out, (tuple, list)) else out
-        return out.float()
-
-
 class _HeadOnly(torch.nn.Module):
     """The detection model returning only the decoded head tensor (what is exported to ONNX)."""
 
@@ -72,6 +52,43 @@ class _HeadOnly(torch.nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         out = self.net(x)
         return out[0] if isinstance(out, (tuple, list)) else out
+
+
+def nhwc_to_float_nchw(batch: np.ndarray) -> np.ndarray:
+    """``(B, H, W, 3)`` uint8 -> contiguous ``(B, 3, H, W)`` float32 in [0, 1].
+
+    >>> nhwc_to_float_nchw(np.full((1, 2, 2, 3), 255, np.uint8)).shape
+    (1, 3, 2, 2)
+    """
+    return np.ascontiguousarray(batch.transpose(0, 3, 1, 2), dtype=np.float32) * np.float32(1.0 / 255.0)
+
+
+class TorchRunner:
+    """The fused PyTorch model on the CPU; ``bf16`` runs under ``torch.autocast`` with channels-last tensors.
+
+    ``compile=True`` wraps the network in ``torch.compile`` (inductor, weights frozen as constants); it
+    compiles on the first call of each new input shape (about 30 s for yolov5n here, needs a C++ compiler).
+    """
+
+    def __init__(self, model: LoadedModel, precision: str = "auto", compile: bool = False):
+        self.precision = resolve_precision(precision)
+        self.channels_last = self.precision == "bf16"
+        net = model.net.to(memory_format=torch.channels_last if self.channels_last else torch.contiguous_format)
+        self.compiled = compile
+        self.net = torch.compile(_HeadOnly(net), dynamic=False, options={"freezing": True}) if compile else _HeadOnly(net)
+
+    @property
+    def name(self) -> str:
+        return f"torch-{self.precision}" + ("-compiled" if self.compiled else "")
+
+    def __call__(self, batch: np.ndarray) -> torch.Tensor:
+        x = torch.from_numpy(np.ascontiguousarray(batch)).permute(0, 3, 1, 2)  # NCHW view, channels-last strides
+        x = x.float().mul_(1.0 / 255.0)  # keeps the channels-last layout
+        if not self.channels_last:
+            x = x.contiguous()
+        with torch.inference_mode(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.precision == "bf16"):
+            out = self.net(x)
+        return out.float()
 
 
 def export_onnx(model: LoadedModel, path: str | Path, height: int = 480, width: int = 640, batch: int = 4,
@@ -145,7 +162,7 @@ class OnnxRunner:
         return "onnxruntime-fp32" + ("" if self.dynamic else "-static")
 
     def __call__(self, batch: np.ndarray) -> torch.Tensor:
-        (out,) = self.session.run(["output"], {"images": np.ascontiguousarray(batch, dtype=np.float32)})
+        (out,) = self.session.run(["output"], {"images": nhwc_to_float_nchw(batch)})
         return torch.from_numpy(out)
 
 
@@ -155,4 +172,4 @@ def make_runner(model: LoadedModel, infer: InferConfig, cache_dir: str | Path | 
         torch.set_num_threads(infer.threads)
     if infer.backend == "onnx":
         return OnnxRunner(model, threads=infer.threads, cache_dir=cache_dir)
-    return TorchRunner(model, infer.precision)
+    return TorchRunner(model, infer.precision, compile=infer.compile)

@@ -14,10 +14,12 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
+import torch
 
 from roadside.detect2d.config import InferConfig
 from roadside.detect2d.model import LoadedModel
-from roadside.detect2d.predict import Detector, batch_input_shape
+from roadside.detect2d.predict import Detector, batch_input_shape, letterbox
+from roadside.detect2d.runtime import TorchRunner
 
 
 @dataclass(frozen=True)
@@ -30,6 +32,8 @@ class Variant:
         batch: images per call (4: the four cameras of a frame at once).
         square: letterbox to ``imgsz x imgsz`` (ultralytics' default for a single non-square
             image in older YOLOv5 code) instead of the rectangular ``imgsz`` long side.
+        threads: CPU threads (0: those of the :class:`InferConfig` passed to :func:`time_variant`).
+        compile: ``torch.compile`` the network (its compilation happens in the warm-up calls).
     """
 
     name: str
@@ -38,6 +42,8 @@ class Variant:
     imgsz: int = 640
     batch: int = 4
     square: bool = False
+    threads: int = 0
+    compile: bool = False
 
 
 @dataclass(frozen=True)
@@ -51,6 +57,9 @@ class Timing:
         input_shape: ``(H, W)`` of the network input.
         ms_per_call_min: fastest call: on a shared machine the closest to the machine's own speed.
         cpu_ms_per_call: median CPU time of this process per call (all threads).
+        box_error: largest difference of the raw box outputs from PyTorch FP32 on the same input,
+            relative to the largest box coordinate (0 for FP32 itself; BF16 rounds to ~3 digits).
+        score_error: largest absolute difference of the class scores from PyTorch FP32.
     """
 
     variant: Variant
@@ -60,14 +69,18 @@ class Timing:
     input_shape: tuple[int, int]
     ms_per_call_min: float = float("nan")
     cpu_ms_per_call: float = float("nan")
+    box_error: float = float("nan")
+    score_error: float = float("nan")
 
     def as_dict(self) -> dict:
         v = self.variant
-        return {"backend": v.backend, "precision": v.precision, "imgsz": v.imgsz, "batch": v.batch,
+        return {"backend": v.backend, "precision": v.precision, "imgsz": v.imgsz, "batch": v.batch, "threads": v.threads,
+                "compile": v.compile,
                 "square": v.square, "input": list(self.input_shape), "ms_per_call": round(self.ms_per_call, 2),
                 "ms_per_image": round(self.ms_per_image, 2), "fps_per_image": round(1000 / self.ms_per_image, 2),
                 "fps_4cams": round(self.fps_4cams, 2), "ms_per_call_min": round(self.ms_per_call_min, 2),
-                "cpu_ms_per_call": round(self.cpu_ms_per_call, 2)}
+                "cpu_ms_per_call": round(self.cpu_ms_per_call, 2), "box_error": float(f"{self.box_error:.3g}"),
+                "score_error": float(f"{self.score_error:.3g}")}
 
 
 def _square(images: Sequence[np.ndarray], imgsz: int) -> list[np.ndarray]:
@@ -99,12 +112,28 @@ def time_variant(model: LoadedModel, infer: InferConfig, variant: Variant, image
     >>> t.input_shape, t.ms_per_call > 0
     ((64, 64), True)
     """
-    cfg = replace(infer, backend=variant.backend, precision=variant.precision, imgsz=variant.imgsz)
-    detector = Detector(model, cfg, onnx_cache=onnx_cache)
+    cfg = replace(infer, backend=variant.backend, precision=variant.precision, imgsz=variant.imgsz,
+                  threads=variant.threads or infer.threads, compile=variant.compile)
+    threads_before = torch.get_num_threads()
     batch = [images[i % len(images)] for i in range(variant.batch)]
     if variant.square:
         batch = _square(batch, variant.imgsz)
-    shape = batch_input_shape([b.shape[:2] for b in batch], variant.imgsz, model.stride)
+    x, _ = letterbox(batch, variant.imgsz, model.stride)
+    reference = TorchRunner(model, "fp32")(x)
+    try:
+        detector = Detector(model, cfg, onnx_cache=onnx_cache)
+        timing = _time(detector, variant, batch, repeats, warmup, model.stride)
+        out = detector.runner(x)
+    finally:
+        torch.set_num_threads(threads_before)
+    box_error = float((out[:, :4] - reference[:, :4]).abs().max() / reference[:, :4].abs().max())
+    score_error = float((out[:, 4:] - reference[:, 4:]).abs().max())
+    return replace(timing, box_error=box_error, score_error=score_error)
+
+
+def _time(detector: Detector, variant: Variant, batch: list[np.ndarray], repeats: int, warmup: int,
+          stride: int) -> Timing:
+    shape = batch_input_shape([b.shape[:2] for b in batch], variant.imgsz, stride)
     for _ in range(warmup):
         detector(batch)
     times, cpu = [], []
@@ -131,4 +160,6 @@ def standard_variants(imgsz: int = 640, smaller: int = 480) -> list[Variant]:
         Variant("ort-rect-b4", "onnx", "fp32", imgsz, 4),
         Variant(f"bf16cl-rect-b4-{smaller}", "torch", "bf16", smaller, 4),
         Variant(f"ort-rect-b4-{smaller}", "onnx", "fp32", smaller, 4),
+        Variant("bf16cl-compiled-rect-b4", "torch", "bf16", imgsz, 4, compile=True),
+        Variant("bf16cl-rect-b4-1thread", "torch", "bf16", imgsz, 4, threads=1),
     ]

@@ -19,9 +19,10 @@ def test_letterbox_places_each_image():
     img = np.zeros((480, 640, 3), np.uint8)
     img[100:200, 300:400] = 255
     x, (lb,) = letterbox([img], 320)
-    assert x.shape == (1, 3, 256, 320) and x.dtype == np.float32
+    assert x.shape == (1, 256, 320, 3) and x.dtype == np.uint8
     assert (lb.scale, lb.pad_x, lb.pad_y) == (0.5, 0, 8)
-    assert np.allclose(x[0, :, 8 + 50:8 + 100, 150:200], 1.0) and np.allclose(x[0, :, :8], 114 / 255)
+    assert (x[0, 8 + 50:8 + 100, 150:200] == 255).all() and (x[0, :8] == 114).all()
+    assert (x[0, 8 + 100:8 + 240] == 0).all() and (x[0, 8 + 240:] == 114).all()
     with pytest.raises(ValueError, match="image 0: expected"):
         letterbox([np.zeros((10, 10), np.uint8)], 320)
 
@@ -39,6 +40,9 @@ def test_postprocess_gives_eq8_rows_in_original_pixels():
     raw = _raw([[160, 68, 40, 20], [161, 68, 40, 20], [50, 50, 10, 10]], [0.9, 0.8, 0.0005])
     (rows,) = postprocess(raw, placements, InferConfig(conf=0.001, iou=0.5), 1)
     np.testing.assert_allclose(rows, [[320, 120, 80, 40, 0, 0.9]], atol=1e-4)  # duplicate suppressed, low score cut
+    import sys
+
+    assert "torchvision" in sys.modules  # so ultralytics runs torchvision's C++ NMS, not its Python loop
 
 
 def test_boxes_are_clipped_to_the_image():

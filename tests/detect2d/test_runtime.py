@@ -3,7 +3,7 @@ import pytest
 import torch
 
 from roadside.detect2d.model import untrained_model
-from roadside.detect2d.runtime import OnnxRunner, TorchRunner, resolve_precision
+from roadside.detect2d.runtime import OnnxRunner, TorchRunner, nhwc_to_float_nchw, resolve_precision
 
 
 @pytest.fixture(scope="module")
@@ -13,7 +13,7 @@ def model():
 
 
 def test_bf16_is_close_to_fp32(model):
-    x = np.random.default_rng(0).random((2, 3, 96, 128), dtype=np.float32)
+    x = np.random.default_rng(0).integers(0, 256, (2, 96, 128, 3), dtype=np.uint8)
     ref = TorchRunner(model, "fp32")(x)
     bf = TorchRunner(model, "bf16")(x)
     TorchRunner(model, "fp32")  # leaves the shared net usable in either memory format
@@ -24,16 +24,23 @@ def test_bf16_is_close_to_fp32(model):
 
 @pytest.mark.slow
 def test_onnx_matches_torch(model, tmp_path):
-    x = np.random.default_rng(1).random((4, 3, 96, 128), dtype=np.float32)
+    x = np.random.default_rng(1).integers(0, 256, (4, 96, 128, 3), dtype=np.uint8)
     ref = TorchRunner(model, "fp32")(x)
     runner = OnnxRunner(model, threads=1, cache_dir=tmp_path)
     out = runner(x)
     np.testing.assert_allclose(out.numpy(), ref.numpy(), rtol=1e-3, atol=1e-2)
-    small = np.ascontiguousarray(x[:1, :, :64, :96])  # dynamic batch and size: the anchor grid follows
+    small = np.ascontiguousarray(x[:1, :64, :96])  # dynamic batch and size: the anchor grid follows
     np.testing.assert_allclose(runner(small).numpy(), TorchRunner(model, "fp32")(small).numpy(), rtol=1e-3, atol=1e-2)
     assert len(list(tmp_path.glob("*.onnx"))) == 1
     OnnxRunner(model, cache_dir=tmp_path)  # reuses the export of the same weights
     assert len(list(tmp_path.glob("*.onnx"))) == 1
+
+
+def test_input_conversion_matches_between_runners():
+    x = np.random.default_rng(2).integers(0, 256, (2, 64, 96, 3), dtype=np.uint8)
+    ref = nhwc_to_float_nchw(x)
+    assert ref.shape == (2, 3, 64, 96) and ref.max() <= 1.0
+    np.testing.assert_allclose(ref[1, 2, 10, 20], x[1, 10, 20, 2] / 255, rtol=1e-6)
 
 
 def test_precision_names():
