@@ -122,7 +122,7 @@ class InferConfig:
         precision: ``fp32``, ``bf16`` (CPU autocast with channels-last; fast on AMX CPUs) or ``auto``
             (bf16 where the CPU has AMX tiles, else fp32). ``torch`` backend only.
         threads: intra-op CPU threads (0: leave the library's default).
-        compile: ``torch.compile`` the network (inductor, frozen weights; ``torch`` backend): about 15 %
+        compile: ``torch.compile`` the network (inductor, frozen weights; ``torch`` backend): 5-15 %
             faster in BF16 here, at the cost of ~30 s of compilation per process and input shape, and a
             C++ compiler on the machine.
     """
