@@ -87,16 +87,16 @@ def main() -> None:
            Variant("profile-b4", infer.backend, precision, infer.imgsz, 4, compile=infer.compile)]
     variants = own if args.quick else own + [v for v in standard_variants(infer.imgsz)
                                              if args.compile or not v.compile]
-    cache = tempfile.mkdtemp(prefix="bench-detect2d-onnx-")
     results = {}
     load_before = round(os.getloadavg()[0], 2)
-    for v in variants:
-        t = time_variant(model, infer, v, images, repeats=args.repeats, onnx_cache=cache)
-        results[v.name] = t.as_dict()
-        print(f"{v.name:24s} input {t.input_shape[1]}x{t.input_shape[0]} batch {v.batch}: "
-              f"{t.ms_per_call:7.1f} ms/call (min {t.ms_per_call_min:6.1f}) {t.ms_per_image:6.1f} ms/image "
-              f"{t.fps_4cams:5.1f} frames/s of 4 cams  box err {t.box_error:.1e} score err {t.score_error:.1e}",
-              flush=True)
+    with tempfile.TemporaryDirectory(prefix="bench-detect2d-onnx-") as cache:
+        for v in variants:
+            t = time_variant(model, infer, v, images, repeats=args.repeats, onnx_cache=cache)
+            results[v.name] = t.as_dict()
+            print(f"{v.name:24s} input {t.input_shape[1]}x{t.input_shape[0]} batch {v.batch}: "
+                  f"{t.ms_per_call:7.1f} ms/call (min {t.ms_per_call_min:6.1f}) {t.ms_per_image:6.1f} ms/image "
+                  f"{t.fps_4cams:5.1f} frames/s of 4 cams  box err {t.box_error:.1e} score err {t.score_error:.1e}",
+                  flush=True)
     b1, b4 = results["profile-b1"], results["profile-b4"]
     out = {
         "fps_per_image": b1["fps_per_image"], "fps_4cams": b4["fps_4cams"],
