@@ -8,7 +8,10 @@ from roadside.kitti.labels import read_labels
 
 
 @pytest.mark.slow
-def test_train2d_and_predict2d(tiny_dataset, tmp_path, capsys):
+def test_train2d_and_predict2d(tiny_dataset, tmp_path, capsys, monkeypatch):
+    import roadside.detect2d.dataset as dataset
+
+    monkeypatch.setattr(dataset, "BUILD_DIR", tmp_path / "build")  # the default view folder, kept out of build/
     profile = tmp_path / "tiny.yaml"
     profile.write_text("detect2d:\n  model: yolov5n\n  train:\n    imgsz: 64\n    epochs: 1\n    batch: 8\n"
                        "    warmup_epochs: 0\n    close_mosaic: 0\n    workers: 0\n    device: cpu\n"
