@@ -1,10 +1,12 @@
 """Ground truth of one frame: what each sensor really saw of the simulated vehicles.
 
 * camera K: the 2D box from the 8 projected corners (Eqs. 1-4, clipped to the image), the
-  truncation (fraction of that box outside the image) and the visible fraction of the vehicle's
-  camera-facing surface, from a depth test of surface samples against camera K's rendered
-  depth map; the visible fraction sets KITTI's occlusion level and whether the object is in
-  ``label_K`` at all.
+  truncation (fraction of the camera-facing surface outside the image: a box-area ratio would
+  blow up for vehicles passing beside the pole, partly behind the camera) and the visible fraction of the vehicle's
+  camera-facing surface: surface samples are projected into camera K's rendered instance mask
+  and count as visible where the mask shows the vehicle itself (so a car's own cabin hiding its
+  bonnet is no occlusion, another vehicle in front is). The visible fraction sets KITTI's
+  occlusion level and whether the object is in ``label_K`` at all.
 * LiDAR: the number of returns on each vehicle (from the ray caster's per-point instance ids);
   every vehicle within range is in ``label_velo``, those with no return are flagged in the meta.
 """
@@ -31,20 +33,6 @@ from roadside.kitti.labels import KittiLabels
 from roadside.rig import camera_to_world, world_to_lidar
 from roadside.sim.state import VehicleStates
 
-#: Depth-test tolerance: a sample is visible when it is no farther than the rendered depth plus this.
-DEPTH_TOLERANCE_M = 0.08
-DEPTH_TOLERANCE_REL = 0.004
-
-
-@dataclass(frozen=True)
-class SurfaceSamples:
-    """Points on a vehicle's surface with outward normals, vehicle frame (origin at the box centre,
-    x forward, y left, z up, metres): ``points`` ``(M, 3)``, ``normals`` ``(M, 3)`` unit."""
-
-    points: np.ndarray
-    normals: np.ndarray
-
-
 @dataclass(frozen=True)
 class CameraTruth:
     """The vehicles camera K sees, as indices into the frame's vehicles.
@@ -52,7 +40,7 @@ class CameraTruth:
     Attributes:
         rows: ``(M,)`` int, vehicle indices in label-file order (nearest first).
         bbox: ``(M, 4)`` ``left top right bottom`` pixels, clipped to the image.
-        truncation: ``(M,)`` fraction of the unclipped 2D box outside the image.
+        truncation: ``(M,)`` fraction of the camera-facing surface outside the image (or behind the camera).
         occlusion: ``(M,)`` int KITTI occlusion level 0, 1 or 2.
         visible_fraction: ``(M,)`` visible fraction of the camera-facing surface.
     """
@@ -64,75 +52,75 @@ class CameraTruth:
     visible_fraction: np.ndarray
 
 
-def samples_to_world(vehicles: VehicleStates, samples: dict[str, SurfaceSamples]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """All vehicles' surface samples in the world frame.
-
-    Returns ``points`` ``(S, 3)`` metres, ``normals`` ``(S, 3)`` and ``owner`` ``(S,)`` vehicle index.
-    """
-    pts, nrm, owner = [], [], []
-    for i in range(len(vehicles)):
-        s = samples[str(vehicles.vtype[i])]
-        rot = rotation_z(vehicles.boxes[i, 6])
-        pts.append(s.points @ rot.T + vehicles.boxes[i, :3])
-        nrm.append(s.normals @ rot.T)
-        owner.append(np.full(len(s.points), i))
-    if not pts:
-        return np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0, dtype=np.int64)
-    return np.concatenate(pts), np.concatenate(nrm), np.concatenate(owner)
-
-
 def visible_fractions(
-    vehicles: VehicleStates,
-    samples: dict[str, SurfaceSamples],
+    points: np.ndarray,
+    normals: np.ndarray,
     rig: RigConfig,
     calib: Calib,
-    depth: np.ndarray,
-) -> np.ndarray:
-    """``(K, N)`` fraction of each vehicle's camera-facing, in-image surface samples that pass the depth test.
+    instance: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """What camera K sees of each vehicle, from its surface samples.
+
+    Returns ``visible`` ``(K, N)``, the fraction of the camera-facing samples inside the image
+    that the instance mask shows (1 - occlusion), and ``inside`` ``(K, N)``, the fraction of the
+    camera-facing samples that project into the image at all (1 - truncation; samples behind
+    the camera count as outside).
 
     Args:
-        depth: ``(K, H, W)`` rendered depth of each camera, metres along its optical axis (0 = nothing).
+        points: ``(N, M, 3)`` surface samples of the N vehicles, world frame, metres.
+        normals: ``(N, M, 3)`` their outward unit normals, world frame.
+        instance: ``(K, H, W)`` int rendered instance mask of each camera: the index of the vehicle
+            drawn at each pixel, negative for the static world and the sky.
     """
-    n, k_cams = len(vehicles), depth.shape[0]
-    out = np.zeros((k_cams, n))
+    n, m = points.shape[:2]
+    k_cams, height, width = instance.shape
+    out, inside_fraction = np.zeros((k_cams, n)), np.zeros((k_cams, n))
     if n == 0:
-        return out
-    points, normals, owner = samples_to_world(vehicles, samples)
-    points_lidar = transform_points(world_to_lidar(rig), points)
-    height, width = depth.shape[1:]
+        return out, inside_fraction
+    owner = np.repeat(np.arange(n), m)
+    flat_pts, flat_nrm = points.reshape(-1, 3), normals.reshape(-1, 3)
+    points_lidar = transform_points(world_to_lidar(rig), flat_pts)
     for k in range(k_cams):
         centre = camera_to_world(rig, k)[:3, 3]
-        facing = np.einsum("ij,ij->i", normals, centre - points) > 0
+        facing = np.einsum("ij,ij->i", flat_nrm, centre - flat_pts) > 0
         uv, z = calib.lidar_to_image(points_lidar, k)
         col, row = np.floor(uv[:, 0]).astype(np.int64), np.floor(uv[:, 1]).astype(np.int64)
         inside = facing & (z > 0.1) & (col >= 0) & (col < width) & (row >= 0) & (row < height)
-        rendered = np.zeros_like(z)
-        rendered[inside] = depth[k, row[inside], col[inside]]
-        visible = inside & (rendered > 0) & (z <= rendered + DEPTH_TOLERANCE_M + DEPTH_TOLERANCE_REL * z)
+        drawn = np.full(len(owner), -1)
+        drawn[inside] = instance[k, row[inside], col[inside]]
+        visible = inside & (drawn == owner)
         counted = np.bincount(owner[inside], minlength=n)
         seen = np.bincount(owner[visible], minlength=n)
+        facing_count = np.bincount(owner[facing], minlength=n)
         out[k] = np.where(counted > 0, seen / np.maximum(counted, 1), 0.0)
-    return out
+        inside_fraction[k] = np.where(facing_count > 0, counted / np.maximum(facing_count, 1), 0.0)
+    return out, inside_fraction
 
 
 def camera_truth(
     vehicles: VehicleStates,
-    samples: dict[str, SurfaceSamples],
+    points: np.ndarray,
+    normals: np.ndarray,
     rig: RigConfig,
     calib: Calib,
-    depth: np.ndarray,
+    instance: np.ndarray,
     cfg: LabelConfig,
 ) -> list[CameraTruth]:
-    """For each camera, the vehicles it sees with 2D box, truncation and occlusion (see module doc)."""
+    """For each camera, the vehicles it sees with 2D box, truncation and occlusion (see module doc).
+
+    ``points``/``normals`` ``(N, M, 3)`` are the vehicles' surface samples (world frame) and
+    ``instance`` ``(K, H, W)`` the rendered instance masks (see :func:`visible_fractions`).
+    """
     boxes_lidar = transform_boxes(vehicles.boxes, world_to_lidar(rig))
     corners_ref = lidar_to_reference(box_corners(boxes_lidar), calib.Tr_velo_to_cam)
-    visible = visible_fractions(vehicles, samples, rig, calib, depth)
-    height, width = depth.shape[1:]
+    visible, inside = visible_fractions(points, normals, rig, calib, instance)
+    height, width = instance.shape[1:]
     truths = []
-    for k in range(depth.shape[0]):
+    for k in range(instance.shape[0]):
         cam = calib.reference_to_camera(k)
         corners_cam = transform_points(cam, corners_ref)
-        bbox, trunc, in_front = boxes_to_image_2d(corners_cam, calib.intrinsics(k), width, height)
+        bbox, _, in_front = boxes_to_image_2d(corners_cam, calib.intrinsics(k), width, height)
+        trunc = 1.0 - inside[k]
         size_ok = ((bbox[:, 2] - bbox[:, 0]) >= cfg.min_box_px) & ((bbox[:, 3] - bbox[:, 1]) >= cfg.min_box_px)
         keep = in_front & (trunc < 1.0) & size_ok & (visible[k] >= cfg.min_visible_fraction)
         rows = np.flatnonzero(keep)

@@ -3,7 +3,6 @@ import pytest
 
 from roadside.config import LabelConfig, RigConfig
 from roadside.groundtruth import (
-    SurfaceSamples,
     camera_labels,
     camera_truth,
     in_lidar_range,
@@ -19,7 +18,7 @@ CALIB = calib_from_rig(RIG)
 
 
 def box_samples(l, w, h, n=600, seed=0):
-    """Points on the faces of an l x w x h box centred at the origin, with outward normals."""
+    """Points on the faces of an l x w x h box centred at the origin, with outward normals ((n, 3) each)."""
     rng = np.random.default_rng(seed)
     axis = rng.integers(0, 3, n)
     sign = rng.choice([-1.0, 1.0], n)
@@ -28,7 +27,7 @@ def box_samples(l, w, h, n=600, seed=0):
     pts[np.arange(n), axis] = sign * half[axis]
     normals = np.zeros((n, 3))
     normals[np.arange(n), axis] = sign
-    return SurfaceSamples(points=pts, normals=normals)
+    return pts, normals
 
 
 def vehicles_at(xy_list, yaw=0.0):
@@ -38,38 +37,53 @@ def vehicles_at(xy_list, yaw=0.0):
                          vclass=np.array(["car"] * n), boxes=boxes, color=np.ones((n, 3)), speed_mps=np.zeros(n))
 
 
-SAMPLES = {"car_0": box_samples(4.5, 1.8, 1.5)}
-FAR = np.full((4, 480, 640), 1000.0, dtype=np.float32)
+def samples_world(v):
+    pts, nrm = box_samples(4.5, 1.8, 1.5)
+    rot = [np.array([[np.cos(b[6]), -np.sin(b[6]), 0], [np.sin(b[6]), np.cos(b[6]), 0], [0, 0, 1]]) for b in v.boxes]
+    return (np.stack([pts @ r.T + b[:3] for r, b in zip(rot, v.boxes)]), np.stack([nrm @ r.T for r in rot]))
+
+
+def mask_of(index):
+    """Instance masks where every pixel of every camera shows vehicle ``index``."""
+    return np.full((4, 480, 640), index, dtype=np.int32)
 
 
 def test_unoccluded_vehicle_is_fully_visible_in_its_camera_only():
     v = vehicles_at([(20.0, 1.75)])  # 20 m east: camera 2's arm
-    vis = visible_fractions(v, SAMPLES, RIG, CALIB, FAR)
-    assert vis[2, 0] == pytest.approx(1.0)
-    assert vis[0, 0] == 0.0  # camera 0 looks west
+    vis, inside = visible_fractions(*samples_world(v), RIG, CALIB, mask_of(0))
+    assert vis[2, 0] == pytest.approx(1.0) and inside[2, 0] == pytest.approx(1.0)
+    assert vis[0, 0] == 0.0 and inside[0, 0] == 0.0  # camera 0 looks west
 
 
-def test_occluder_in_depth_map_hides_vehicle():
+def test_occluder_in_instance_mask_hides_vehicle():
     v = vehicles_at([(20.0, 1.75)])
-    near = FAR.copy()
-    near[2] = 5.0  # something 5 m in front of camera 2 covers the whole image
-    assert visible_fractions(v, SAMPLES, RIG, CALIB, near)[2, 0] == 0.0
-    half = FAR.copy()
+    assert visible_fractions(*samples_world(v), RIG, CALIB, mask_of(-1))[0][2, 0] == 0.0  # the world in front
+    assert visible_fractions(*samples_world(v), RIG, CALIB, mask_of(3))[0][2, 0] == 0.0  # another vehicle in front
+    half = mask_of(0)
     uv, _ = CALIB.lidar_to_image(np.array([20.0, 1.75, -2.4]), 2)
-    half[2, :, : int(uv[0])] = 5.0  # the left half of the vehicle hidden
-    frac = visible_fractions(v, SAMPLES, RIG, CALIB, half)[2, 0]
+    half[2, :, : int(uv[0])] = 1  # the left half of the vehicle hidden by vehicle 1
+    frac = visible_fractions(*samples_world(v), RIG, CALIB, half)[0][2, 0]
     assert 0.2 < frac < 0.8
 
 
+def test_truncation_is_the_surface_outside_the_image():
+    v = vehicles_at([(12.0, 12.5)])  # 45 degrees off camera 2's axis: straddles its right edge
+    _, inside = visible_fractions(*samples_world(v), RIG, CALIB, mask_of(0))
+    assert 0.1 < inside[2, 0] < 0.9 and 0.1 < inside[3, 0] < 0.9
+    t = camera_truth(v, *samples_world(v), RIG, CALIB, mask_of(0), LabelConfig())[2]
+    assert t.truncation[0] == pytest.approx(1 - inside[2, 0])
+
+
 def test_camera_truth_box_truncation_and_occlusion_levels():
-    v = vehicles_at([(20.0, 1.75), (30.0, 1.75)])
-    near = FAR.copy()
-    truths = camera_truth(v, SAMPLES, RIG, CALIB, near, LabelConfig())
+    v = vehicles_at([(20.0, 5.25), (30.0, -5.25)])  # left and right of camera 2's axis
+    mask = mask_of(0)
+    mask[2, :, 320:] = 1  # the right half of the image shows the far vehicle
+    truths = camera_truth(v, *samples_world(v), RIG, CALIB, mask, LabelConfig())
     t = truths[2]
     assert t.rows.tolist() == [0, 1]  # nearest first
     assert np.all(t.occlusion == 0) and np.all(t.truncation == 0)
     # the 2D box contains the projected box centre and is taller for the nearer vehicle
-    uv, _ = CALIB.lidar_to_image(np.array([20.0, 1.75, -3.17 + 0.75]), 2)
+    uv, _ = CALIB.lidar_to_image(np.array([20.0, 5.25, -3.17 + 0.75]), 2)
     l, top, r, b = t.bbox[0]
     assert l < uv[0] < r and top < uv[1] < b
     assert (t.bbox[0, 3] - t.bbox[0, 1]) > (t.bbox[1, 3] - t.bbox[1, 1])
@@ -78,9 +92,7 @@ def test_camera_truth_box_truncation_and_occlusion_levels():
 
 def test_hidden_vehicle_is_not_in_the_camera_label():
     v = vehicles_at([(20.0, 1.75)])
-    hidden = FAR.copy()
-    hidden[2] = 2.0
-    assert len(camera_truth(v, SAMPLES, RIG, CALIB, hidden, LabelConfig())[2].rows) == 0
+    assert len(camera_truth(v, *samples_world(v), RIG, CALIB, mask_of(-1), LabelConfig())[2].rows) == 0
 
 
 def test_lidar_counts_and_range():
@@ -96,7 +108,7 @@ def test_label_rows_roundtrip_to_boxes():
     np.testing.assert_allclose(boxes[:, :2], v.boxes[:, :2], atol=1e-9)
     np.testing.assert_allclose(boxes[:, 2], v.boxes[:, 2] - RIG.height_m, atol=1e-9)  # lidar frame: road at -3.17
     assert np.all(velo.bbox == 0)
-    t = camera_truth(v, SAMPLES, RIG, CALIB, FAR, LabelConfig())[2]
+    t = camera_truth(v, *samples_world(v), RIG, CALIB, mask_of(0), LabelConfig())[2]
     cam = camera_labels(v, t, RIG, CALIB, 2)
     # camera 2 looks along the LiDAR's +x: its alpha is KITTI's usual ry - atan2(x, z)
     assert cam.alpha[0] == pytest.approx(
