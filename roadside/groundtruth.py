@@ -86,9 +86,15 @@ def visible_fractions(
         uv, z = calib.lidar_to_image(points_lidar, k)
         col, row = np.floor(uv[:, 0]).astype(np.int64), np.floor(uv[:, 1]).astype(np.int64)
         inside = facing & (z > 0.1) & (col >= 0) & (col < width) & (row >= 0) & (row < height)
-        drawn = np.full(len(owner), -1)
-        drawn[inside] = instance[k, row[inside], col[inside]]
-        visible = inside & (drawn == owner)
+        # a sample is seen when its vehicle is drawn at its pixel or a neighbour: samples on the
+        # silhouette fall between pixel centres, which would read small vehicles as occluded
+        visible = np.zeros(len(owner), dtype=bool)
+        ri, ci, oi = row[inside], col[inside], owner[inside]
+        seen_here = np.zeros(len(oi), dtype=bool)
+        for dr in (-1, 0, 1):
+            for dc in (-1, 0, 1):
+                seen_here |= instance[k, np.clip(ri + dr, 0, height - 1), np.clip(ci + dc, 0, width - 1)] == oi
+        visible[inside] = seen_here
         counted = np.bincount(owner[inside], minlength=n)
         seen = np.bincount(owner[visible], minlength=n)
         facing_count = np.bincount(owner[facing], minlength=n)

@@ -44,6 +44,10 @@ from roadside.kitti.labels import format_labels
 from roadside.kitti.meta import FrameMeta
 from roadside.kitti.velodyne import write_points
 
+#: Bumped whenever the code that makes the data changes what it writes (scene, sensors, ground truth):
+#: it is part of the run record and of the dataset folder's fingerprint, so old data is never reused.
+DATASET_VERSION = 2
+
 PACKAGES = ("numpy", "trimesh", "pyrender", "PyOpenGL", "open3d", "eclipse-sumo", "libsumo", "pillow")
 
 
@@ -101,7 +105,7 @@ def _check_writable(out_dir: Path) -> None:
 
 
 def _run_record(profile: Profile, seed: int, frames: int) -> dict:
-    return {"profile": to_dict(profile), "seed": seed, "frames": frames}
+    return {"dataset_version": DATASET_VERSION, "profile": to_dict(profile), "seed": seed, "frames": frames}
 
 
 def _claim(out_dir: Path, record: dict) -> None:
@@ -305,8 +309,8 @@ def dataset_record_fingerprint(profile: Profile) -> str:
     """Hash of what a profile's dataset depends on (the rig, traffic, dataset and label configs)."""
     from roadside.config import fingerprint
 
-    return fingerprint({"rig": profile.rig, "traffic": profile.traffic, "dataset": profile.dataset,
-                        "labels": profile.labels})
+    return fingerprint({"version": DATASET_VERSION, "rig": profile.rig, "traffic": profile.traffic,
+                        "dataset": profile.dataset, "labels": profile.labels})
 
 
 def default_dataset_dir(profile: Profile) -> Path:

@@ -32,8 +32,11 @@ def plot_bev(ax, points: np.ndarray, extent_m: float = 100.0, color_by: str = "z
     points = np.asarray(points)
     keep = (np.abs(points[:, 0]) <= extent_m) & (np.abs(points[:, 1]) <= extent_m)
     pts = points[keep]
-    values = pts[:, 2] if color_by == "z" else pts[:, 3]
-    ax.scatter(pts[:, 0], pts[:, 1], c=values, s=s, cmap="viridis" if color_by == "z" else "magma", linewidths=0)
+    if color_by == "z":  # road cyan, rising to magenta at the sensor's height
+        ax.scatter(pts[:, 0], pts[:, 1], c=pts[:, 2], s=s, cmap="cool", vmin=np.percentile(pts[:, 2], 5) if len(pts) else 0,
+                   vmax=np.percentile(pts[:, 2], 5) + 4 if len(pts) else 1, linewidths=0)
+    else:
+        ax.scatter(pts[:, 0], pts[:, 1], c=pts[:, 3], s=s, cmap="inferno", vmin=0, vmax=1, linewidths=0)
     ax.set_xlim(-extent_m, extent_m)
     ax.set_ylim(-extent_m, extent_m)
     ax.set_aspect("equal")
