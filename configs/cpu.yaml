@@ -6,3 +6,6 @@ dataset:
   val_scenarios: 2
   test_scenarios: 2
   record_every_steps: 20  # one frame per simulated second
+fusion:                   # the paper keeps unmatched detections above a threshold it does not state
+  lidar_threshold: 0.5
+  camera_threshold: 0.5

@@ -9,3 +9,6 @@ dataset:
   test_scenarios: 1
   warmup_s: 40
   record_every_steps: 20
+fusion:
+  gain:
+    sweep_thresholds: [0.3, 0.5, 0.7]   # a 3 x 3 sweep keeps the smoke notebooks fast

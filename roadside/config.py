@@ -24,6 +24,7 @@ from typing import Any
 import yaml
 
 from roadside.evaluate.config import EvalConfig
+from roadside.fusion.config import FusionConfig
 from roadside.paths import CONFIGS_DIR
 
 
@@ -300,6 +301,7 @@ class Profile:
     dataset: DatasetConfig = field(default_factory=DatasetConfig)
     labels: LabelConfig = field(default_factory=LabelConfig)
     evaluate: EvalConfig = field(default_factory=EvalConfig)
+    fusion: FusionConfig = field(default_factory=FusionConfig)
 
 
 # --------------------------------------------------------------------------- loading

@@ -304,3 +304,44 @@ def boxes_to_image_2d(
     truncation = np.where(in_front & (raw_area > 0), 1.0 - clip_area / np.where(raw_area > 0, raw_area, 1.0), 1.0)
     clipped[~in_front] = 0.0
     return clipped.reshape(n, 4), np.clip(truncation, 0.0, 1.0), in_front
+
+
+def image_to_ground(
+    uv: np.ndarray, intrinsics: np.ndarray, camera_to_frame: np.ndarray, ground_z: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Back-project pixels onto a horizontal ground plane: the inverse of Eq. (5) for road points.
+
+    Each pixel defines a ray from the camera's optical centre through ``K^-1 [u, v, 1]``; the ray is
+    moved into a z-up frame with the camera's pose and cut with the plane ``z = ground_z``.
+
+    Args:
+        uv: ``(..., 2)`` pixels ``(u, v)`` of the camera (u right, v down).
+        intrinsics: ``(3, 3)`` camera matrix ``[[f/dx, 0, u0], [0, f/dy, v0], [0, 0, 1]]``.
+        camera_to_frame: ``(3, 4)`` or ``(4, 4)`` pose: camera frame (x right, y down, z forward) ->
+            a z-up frame (e.g. lidar or world), metres.
+        ground_z: height of the ground plane in that frame, metres (the road is ``-rig.height_m``
+            in the lidar frame, ``0`` in the world frame).
+
+    Returns:
+        ``points`` ``(..., 3)`` metres on the plane in the z-up frame, and ``valid`` ``(...)`` bool:
+        the ray meets the plane in front of the camera. Rays at or above the horizon never meet it;
+        their points are NaN.
+
+    >>> K = np.array([[320.0, 0, 320], [0, 320, 240], [0, 0, 1]])
+    >>> cam_to_lidar = np.array([[0.0, 0, 1, 0], [-1, 0, 0, 0], [0, -1, 0, 0]])  # level, looking along +x
+    >>> p, ok = image_to_ground(np.array([[320.0, 240 + 320 * 3.17 / 20]]), K, cam_to_lidar, -3.17)
+    >>> p.round(6).tolist(), ok.tolist()
+    ([[20.0, 0.0, -3.17]], [True])
+    """
+    uv = np.asarray(uv, dtype=np.float64)
+    pose = np.asarray(camera_to_frame, dtype=np.float64)
+    rays_cam = np.concatenate([uv, np.ones(uv.shape[:-1] + (1,))], -1) @ np.linalg.inv(
+        np.asarray(intrinsics, dtype=np.float64)).T
+    rays = rays_cam @ pose[:3, :3].T
+    origin = pose[:3, 3]
+    dz = rays[..., 2]
+    safe = np.where(np.abs(dz) < 1e-12, -1e-12, dz)
+    t = (ground_z - origin[2]) / safe
+    valid = (np.abs(dz) >= 1e-12) & (t > 0)
+    points = origin + t[..., None] * rays
+    return np.where(valid[..., None], points, np.nan), valid

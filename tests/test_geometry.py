@@ -116,3 +116,53 @@ def test_2d_box_of_box_crossing_near_plane_reaches_edge():
     assert front[0]
     assert bbox[0, 0] == 0 and bbox[0, 2] == 640  # near-plane cut spans the whole width
     assert trunc[0] > 0.5
+
+
+@pytest.mark.parametrize("rig", [RigConfig(), RigConfig(height_m=5.0, lidar_yaw_deg=30.0, camera_yaws_deg=(10.0, 100.0, 190.0, 280.0))])
+def test_image_to_ground_inverts_the_projection_of_road_points_for_every_camera(rig):
+    from roadside.geometry import image_to_ground
+
+    calib = calib_from_rig(rig)
+    rng = np.random.default_rng(3)
+    for k in range(rig.num_cameras):
+        yaw = np.radians(rig.camera_yaws_deg[k])
+        dist = rng.uniform(4.0, 90.0, 200)
+        lateral = rng.uniform(-0.9, 0.9, 200) * dist  # inside the 90 degree FOV
+        road = np.stack([dist * np.cos(yaw) - lateral * np.sin(yaw), dist * np.sin(yaw) + lateral * np.cos(yaw),
+                         np.full(200, -rig.height_m)], -1)  # lidar frame, on the road
+        uv, depth = calib.lidar_to_image(road, k)  # Eq. (1)
+        assert np.all(depth > 0)
+        back, valid = image_to_ground(uv, calib.intrinsics(k), calib.camera_to_lidar(k), -rig.height_m)
+        assert valid.all()
+        np.testing.assert_allclose(back, road, atol=1e-8)
+
+
+def test_image_to_ground_rejects_pixels_at_or_above_the_horizon():
+    from roadside.geometry import image_to_ground
+
+    rig = RigConfig()
+    calib = calib_from_rig(rig)
+    horizon_v = rig.camera.cy_px - rig.camera.f_px * np.tan(np.radians(rig.camera.pitch_deg))
+    uv = np.array([[320.0, horizon_v - 5.0], [320.0, 0.0], [320.0, horizon_v + 5.0]])
+    points, valid = image_to_ground(uv, calib.intrinsics(2), calib.camera_to_lidar(2), -rig.height_m)
+    assert valid.tolist() == [False, False, True]
+    assert np.isnan(points[:2]).all() and points[2, 0] > 30.0
+    # batched over leading dimensions
+    p2, v2 = image_to_ground(uv.reshape(1, 3, 2), calib.intrinsics(2), calib.camera_to_lidar(2), -rig.height_m)
+    assert p2.shape == (1, 3, 3) and v2.shape == (1, 3)
+
+
+def test_calib_lidar_to_camera_is_eq6_and_matches_P():
+    rig = RigConfig()
+    calib = calib_from_rig(rig)
+    pts = np.random.default_rng(0).uniform(-30, 30, (50, 3))
+    for k in range(4):
+        cam = transform_points_h(calib.lidar_to_camera(k), pts)
+        uv = cam[:, :2] / cam[:, 2:3] * rig.camera.f_px + [rig.camera.cx_px, rig.camera.cy_px]
+        ref_uv, _ = calib.lidar_to_image(pts, k)
+        np.testing.assert_allclose(uv, ref_uv, atol=1e-6)
+        np.testing.assert_allclose(calib.camera_to_lidar(k) @ calib.lidar_to_camera(k), np.eye(4), atol=1e-12)
+
+
+def transform_points_h(matrix, points):
+    return points @ matrix[:3, :3].T + matrix[:3, 3]

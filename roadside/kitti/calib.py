@@ -58,6 +58,20 @@ class Calib:
         k_int, rot = k_int @ signs, signs @ rot
         return k_int / k_int[2, 2], rot
 
+    def lidar_to_camera(self, k: int) -> np.ndarray:
+        """``(4, 4)`` lidar frame -> camera K frame (metres): Eq. (6)'s ``K2 = [R T; 0 1]``,
+        ``[R_K | t_K] · R0_rect · Tr_velo_to_cam``."""
+        def hom(m: np.ndarray) -> np.ndarray:
+            out = np.eye(4)
+            out[: m.shape[0], : m.shape[1]] = m
+            return out
+
+        return hom(self.reference_to_camera(k)) @ hom(self.R0_rect) @ hom(self.Tr_velo_to_cam)
+
+    def camera_to_lidar(self, k: int) -> np.ndarray:
+        """``(4, 4)`` pose of camera K in the lidar frame: the inverse of :meth:`lidar_to_camera`."""
+        return np.linalg.inv(self.lidar_to_camera(k))
+
     def lidar_to_image(self, points_lidar: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
         """Eq. (1) for camera K: ``(..., 3)`` lidar points -> ``uv`` ``(..., 2)`` pixels, ``depth`` ``(...)`` m."""
         return lidar_to_image(points_lidar, self.P[k], self.R0_rect, self.Tr_velo_to_cam)

@@ -1,0 +1,175 @@
+"""The paper's late fusion for one frame: LiDAR and camera detections in, the twin state out.
+
+Steps (the paper's "fusion strategy", then the twin's placement of camera-only objects):
+
+1. Detections below ``min_lidar_score`` / ``min_camera_score`` are dropped (0 by default: all enter).
+2. Per camera, LiDAR box centres go to pixels (Eqs. 6, 5) and are associated one-to-one with the
+   2D boxes that contain them (:mod:`roadside.fusion.associate`).
+3. Matched pairs share their attributes: 3D geometry and class size cue from the LiDAR, 2D box,
+   score and class name from the camera (its class when it names a KITTI vehicle type, else the
+   LiDAR's). A LiDAR box matched in two cameras keeps the 2D box of higher score. Fused score:
+   ``1 - (1 - s_lidar) (1 - s_camera)``, the probability that at least one sensor is right if their
+   errors are independent; it is at least either score, so a confirmed object ranks above either
+   sensor alone. Matched pairs are kept whatever their scores.
+4. Unmatched LiDAR boxes are kept when ``score >= lidar_threshold``; unmatched 2D boxes when
+   ``score >= camera_threshold``.
+5. Kept camera-only boxes are lifted to the road (:mod:`roadside.fusion.lift`); lifts of different
+   cameras within ``merge_radius_m`` merge into one object (leader's class, size, yaw and score,
+   score-weighted mean position); with ``absorb_camera_only`` a lift within ``merge_radius_m`` of a
+   kept LiDAR-backed object is that object seen again and adds nothing.
+
+Order of the objects (and their ids): matched, then LiDAR-only, then camera-only. Frames: the
+inputs are in the lidar frame (3D) and pixels (2D); the twin is in the world frame.
+
+With no camera detections the result is the LiDAR-only system; with no LiDAR detections the
+camera-only (lifted) system: :mod:`roadside.twin.gain` scores all three through this one function.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from roadside.config import RigConfig
+from roadside.fusion.associate import associate_camera
+from roadside.fusion.config import FusionConfig
+from roadside.fusion.detections import CameraDetections, LidarDetections, LidarDetectionsLike
+from roadside.fusion.lift import lift_to_road, merge_across_cameras
+from roadside.geometry import transform_boxes
+from roadside.kitti.calib import Calib
+from roadside.kitti.labels import VEHICLE_TYPES
+from roadside.rig import lidar_to_world
+from roadside.twin.state import TwinState, concat_objects
+
+_VEHICLE_TYPES_LOWER = {t.lower(): t for t in VEHICLE_TYPES}
+
+
+def fused_score(lidar_score: np.ndarray, camera_score: np.ndarray) -> np.ndarray:
+    """Noisy-OR of the two sensors' confidences: ``1 - (1 - s_l)(1 - s_c)``.
+
+    >>> fused_score(np.array([0.6, 0.0]), np.array([0.5, 0.9])).round(3).tolist()
+    [0.8, 0.9]
+    """
+    return 1.0 - (1.0 - np.asarray(lidar_score, dtype=np.float64)) * (1.0 - np.asarray(camera_score, dtype=np.float64))
+
+
+def _matched_type(camera_type: str, lidar_type: str) -> str:
+    return _VEHICLE_TYPES_LOWER.get(str(camera_type).lower(), str(lidar_type))
+
+
+def fuse_frame(
+    lidar: LidarDetectionsLike,
+    cameras: Sequence[CameraDetections],
+    calib: Calib,
+    rig: RigConfig,
+    config: FusionConfig = FusionConfig(),
+    frame_id: str = "",
+    time_s: float = math.nan,
+) -> TwinState:
+    """Fuse one frame's detections into the twin state (steps in the module docstring).
+
+    Args:
+        lidar: the sweep's 3D detections (``boxes`` ``(N, 7)`` lidar frame, ``scores``, ``types``).
+        cameras: per camera K the 2D detections in image K (an empty list: no camera).
+        calib: the frame's calibration (``P_K``, ``Tr_velo_to_cam``).
+        rig: the rig (road height, lidar -> world pose).
+        config: thresholds, merge radius, default sizes.
+        frame_id, time_s: copied into the state.
+
+    Returns:
+        :class:`~roadside.twin.state.TwinState` in the world frame; ``lidar_index`` and
+        ``camera_index`` are rows of the inputs as given.
+    """
+    lidar = LidarDetections.of(lidar)
+    if len(cameras) > calib.num_cameras:
+        raise ValueError(f"{len(cameras)} camera detection lists for a calibration of {calib.num_cameras} cameras")
+    l_rows = np.flatnonzero(lidar.scores >= config.min_lidar_score)
+    l_boxes, l_scores, l_types = lidar.boxes[l_rows], lidar.scores[l_rows], lidar.types[l_rows]
+    n = len(l_rows)
+
+    # 2-3: association per camera; best camera match per LiDAR box
+    best_cam = np.full(n, -1, dtype=np.int64)
+    best_row = np.full(n, -1, dtype=np.int64)
+    best_score = np.full(n, -np.inf)
+    cam_rows, cam_used = [], []
+    for k, det in enumerate(cameras):
+        rows = np.flatnonzero(np.asarray(det.scores) >= config.min_camera_score)
+        cam_rows.append(rows)
+        used = np.zeros(len(rows), dtype=bool)
+        if n and len(rows):
+            match, _, _ = associate_camera(l_boxes, det.bbox[rows], det.scores[rows], calib, k)
+            hit = match >= 0
+            used[match[hit]] = True
+            s = np.where(hit, det.scores[rows][np.maximum(match, 0)], -np.inf)
+            better = hit & (s > best_score)
+            best_cam[better], best_row[better], best_score[better] = k, rows[match[better]], s[better]
+        cam_used.append(used)
+
+    to_world = lidar_to_world(rig)
+    world = transform_boxes(l_boxes, to_world) if n else np.zeros((0, 7))
+    matched = best_cam >= 0
+    parts = []
+    mi = np.flatnonzero(matched)
+    if len(mi):
+        c_score = best_score[mi]
+        c_bbox = np.stack([cameras[best_cam[i]].bbox[best_row[i]] for i in mi])
+        c_type = [cameras[best_cam[i]].types[best_row[i]] for i in mi]
+        parts.append({
+            "types": np.array([_matched_type(ct, lt) for ct, lt in zip(c_type, l_types[mi])], dtype="<U16"),
+            "sources": np.full(len(mi), "matched"), "boxes": world[mi],
+            "scores": fused_score(l_scores[mi], c_score), "lidar_scores": l_scores[mi], "camera_scores": c_score,
+            "cameras": best_cam[mi], "bbox": c_bbox, "lidar_index": l_rows[mi], "camera_index": best_row[mi],
+        })
+    # 4: unmatched LiDAR above threshold
+    li = np.flatnonzero(~matched & (l_scores >= config.lidar_threshold))
+    if len(li):
+        parts.append({
+            "types": l_types[li], "sources": np.full(len(li), "lidar"), "boxes": world[li], "scores": l_scores[li],
+            "lidar_scores": l_scores[li], "camera_scores": np.full(len(li), np.nan), "cameras": np.full(len(li), -1),
+            "bbox": np.full((len(li), 4), np.nan), "lidar_index": l_rows[li], "camera_index": np.full(len(li), -1),
+        })
+    # 4-5: unmatched camera boxes above threshold, lifted, merged across cameras, absorbed
+    lifted, lift_score, lift_cam, lift_row, lift_type, lift_bbox = [], [], [], [], [], []
+    for k, det in enumerate(cameras):
+        rows = cam_rows[k][~cam_used[k]]
+        rows = rows[det.scores[rows] >= config.camera_threshold]
+        if not len(rows):
+            continue
+        boxes, valid = lift_to_road(det.bbox[rows], det.types[rows], calib, k, rig, config)
+        rows, boxes = rows[valid], boxes[valid]
+        lifted.append(boxes)
+        lift_score.append(det.scores[rows])
+        lift_cam.append(np.full(len(rows), k))
+        lift_row.append(rows)
+        lift_type.append(det.types[rows])
+        lift_bbox.append(det.bbox[rows])
+    if lifted:
+        boxes, scores = np.concatenate(lifted), np.concatenate(lift_score)
+        cams, rows = np.concatenate(lift_cam), np.concatenate(lift_row)
+        types, bboxes = np.concatenate(lift_type), np.concatenate(lift_bbox)
+        group = merge_across_cameras(boxes, scores, cams, config.merge_radius_m)
+        leaders = []
+        for g in range(int(group.max()) + 1 if len(group) else 0):
+            members = np.flatnonzero(group == g)
+            lead = members[np.argmax(scores[members])]
+            merged = boxes[lead].copy()
+            merged[:2] = np.average(boxes[members, :2], axis=0, weights=np.maximum(scores[members], 1e-6))
+            leaders.append((lead, merged))
+        keep = []
+        anchors = np.concatenate([p["boxes"][:, :2] for p in parts]) if parts else np.zeros((0, 2))
+        for lead, merged in leaders:
+            if config.absorb_camera_only and len(anchors) and \
+                    np.min(np.hypot(*(anchors - merged[:2]).T)) <= config.merge_radius_m:
+                continue
+            keep.append((lead, merged))
+        if keep:
+            idx = np.array([lead for lead, _ in keep])
+            parts.append({
+                "types": types[idx], "sources": np.full(len(idx), "camera"),
+                "boxes": np.stack([b for _, b in keep]), "scores": scores[idx],
+                "lidar_scores": np.full(len(idx), np.nan), "camera_scores": scores[idx], "cameras": cams[idx],
+                "bbox": bboxes[idx], "lidar_index": np.full(len(idx), -1), "camera_index": rows[idx],
+            })
+    return concat_objects(frame_id, time_s, parts)
