@@ -1,7 +1,8 @@
 """Association of the paper's fusion: LiDAR box centres into each image, containment in the 2D boxes.
 
 Eq. (6) moves the centre of each 3D box from the lidar frame into camera K's frame with the
-extrinsic matrix ``K2 = [R T; 0 1]`` (:meth:`roadside.kitti.calib.Calib.lidar_to_camera`), Eq. (5)
+extrinsic matrix ``K2 = [R T; 0 1]`` (:meth:`roadside.kitti.calib.Calib.lidar_to_camera`, kept in
+:class:`~roadside.fusion.sensors.CameraGeometry`), Eq. (5)
 projects it to pixels with the intrinsics. A LiDAR box is a *candidate* for a 2D box of camera K
 when its centre lies in front of the camera (depth > :data:`NEAR_M`) and its pixel lies inside the
 2D box (edges included) -- the paper's "logical containment relationship".
@@ -25,8 +26,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from roadside.fusion.sensors import CameraGeometry
 from roadside.geometry import camera_to_image, transform_points
-from roadside.kitti.calib import Calib
 
 #: A centre must lie at least this far in front of the camera (metres) to be projected.
 NEAR_M = 0.1
@@ -34,21 +35,20 @@ NEAR_M = 0.1
 CLOSENESS_WEIGHT = 0.01
 
 
-def project_centres(boxes_lidar: np.ndarray, calib: Calib, k: int) -> tuple[np.ndarray, np.ndarray]:
+def project_centres(boxes_lidar: np.ndarray, camera: CameraGeometry) -> tuple[np.ndarray, np.ndarray]:
     """Eqs. (6) then (5): box centres to pixels of camera K.
 
     Args:
         boxes_lidar: ``(N, 7)`` ``(x, y, z, l, w, h, yaw)`` lidar frame (metres, radians).
-        calib: the frame's calibration.
-        k: camera index.
+        camera: camera K's intrinsics and extrinsics (``SensorGeometry.of(calib, rig).cameras[k]``).
 
     Returns:
         ``uv`` ``(N, 2)`` pixels of image K and ``depth`` ``(N,)`` metres along camera K's optical
         axis (``<= 0``: behind the camera; ``uv`` is then meaningless).
     """
     centres = np.asarray(boxes_lidar, dtype=np.float64).reshape(-1, 7)[:, :3]
-    cam = transform_points(calib.lidar_to_camera(k), centres)  # Eq. (6)
-    return camera_to_image(cam, calib.intrinsics(k))  # Eq. (5)
+    cam = transform_points(camera.lidar_to_camera, centres)  # Eq. (6)
+    return camera_to_image(cam, camera.intrinsics)  # Eq. (5)
 
 
 def containment(uv: np.ndarray, depth: np.ndarray, bbox: np.ndarray, near_m: float = NEAR_M) -> np.ndarray:
@@ -110,13 +110,13 @@ def assign(candidates: np.ndarray, camera_scores: np.ndarray, closeness: np.ndar
     return out
 
 
-def associate_camera(boxes_lidar: np.ndarray, bbox: np.ndarray, camera_scores: np.ndarray, calib: Calib,
-                     k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def associate_camera(boxes_lidar: np.ndarray, bbox: np.ndarray, camera_scores: np.ndarray,
+                     camera: CameraGeometry) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The paper's association for camera K: project, test containment, assign one-to-one.
 
     Returns ``match`` ``(N,)`` (2D box index or -1), and the projections ``uv`` ``(N, 2)``, ``depth`` ``(N,)``.
     """
-    uv, depth = project_centres(boxes_lidar, calib, k)
+    uv, depth = project_centres(boxes_lidar, camera)
     bbox = np.asarray(bbox, dtype=np.float64).reshape(-1, 4)
     if len(bbox) == 0 or len(uv) == 0:
         return np.full(len(uv), -1, dtype=np.int64), uv, depth

@@ -32,15 +32,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from roadside.config import RigConfig
 from roadside.fusion.associate import associate_camera
 from roadside.fusion.config import FusionConfig
 from roadside.fusion.detections import CameraDetections, LidarDetections, LidarDetectionsLike
 from roadside.fusion.lift import lift_to_road, merge_across_cameras
+from roadside.fusion.sensors import SensorGeometry
 from roadside.geometry import transform_boxes
-from roadside.kitti.calib import Calib
 from roadside.kitti.labels import VEHICLE_TYPES
-from roadside.rig import lidar_to_world
 from roadside.twin.state import TwinState, concat_objects
 
 _VEHICLE_TYPES_LOWER = {t.lower(): t for t in VEHICLE_TYPES}
@@ -62,8 +60,7 @@ def _matched_type(camera_type: str, lidar_type: str) -> str:
 def fuse_frame(
     lidar: LidarDetectionsLike,
     cameras: Sequence[CameraDetections],
-    calib: Calib,
-    rig: RigConfig,
+    geometry: SensorGeometry,
     config: FusionConfig = FusionConfig(),
     frame_id: str = "",
     time_s: float = math.nan,
@@ -73,8 +70,8 @@ def fuse_frame(
     Args:
         lidar: the sweep's 3D detections (``boxes`` ``(N, 7)`` lidar frame, ``scores``, ``types``).
         cameras: per camera K the 2D detections in image K (an empty list: no camera).
-        calib: the frame's calibration (``P_K``, ``Tr_velo_to_cam``).
-        rig: the rig (road height, lidar -> world pose).
+        geometry: cameras, road plane and LiDAR pose, ``SensorGeometry.of(calib, rig)`` (built once
+            per calibration).
         config: thresholds, merge radius, default sizes.
         frame_id, time_s: copied into the state.
 
@@ -83,8 +80,8 @@ def fuse_frame(
         ``camera_index`` are rows of the inputs as given.
     """
     lidar = LidarDetections.of(lidar)
-    if len(cameras) > calib.num_cameras:
-        raise ValueError(f"{len(cameras)} camera detection lists for a calibration of {calib.num_cameras} cameras")
+    if len(cameras) > geometry.num_cameras:
+        raise ValueError(f"{len(cameras)} camera detection lists for a rig of {geometry.num_cameras} cameras")
     l_rows = np.flatnonzero(lidar.scores >= config.min_lidar_score)
     l_boxes, l_scores, l_types = lidar.boxes[l_rows], lidar.scores[l_rows], lidar.types[l_rows]
     n = len(l_rows)
@@ -99,7 +96,7 @@ def fuse_frame(
         cam_rows.append(rows)
         used = np.zeros(len(rows), dtype=bool)
         if n and len(rows):
-            match, _, _ = associate_camera(l_boxes, det.bbox[rows], det.scores[rows], calib, k)
+            match, _, _ = associate_camera(l_boxes, det.bbox[rows], det.scores[rows], geometry.cameras[k])
             hit = match >= 0
             used[match[hit]] = True
             s = np.where(hit, det.scores[rows][np.maximum(match, 0)], -np.inf)
@@ -107,8 +104,7 @@ def fuse_frame(
             best_cam[better], best_row[better], best_score[better] = k, rows[match[better]], s[better]
         cam_used.append(used)
 
-    to_world = lidar_to_world(rig)
-    world = transform_boxes(l_boxes, to_world) if n else np.zeros((0, 7))
+    world = transform_boxes(l_boxes, geometry.lidar_to_world) if n else np.zeros((0, 7))
     matched = best_cam >= 0
     parts = []
     mi = np.flatnonzero(matched)
@@ -137,7 +133,7 @@ def fuse_frame(
         rows = rows[det.scores[rows] >= config.camera_threshold]
         if not len(rows):
             continue
-        boxes, valid = lift_to_road(det.bbox[rows], det.types[rows], calib, k, rig, config)
+        boxes, valid = lift_to_road(det.bbox[rows], det.types[rows], geometry, k, config)
         rows, boxes = rows[valid], boxes[valid]
         lifted.append(boxes)
         lift_score.append(det.scores[rows])
@@ -155,7 +151,9 @@ def fuse_frame(
             members = np.flatnonzero(group == g)
             lead = members[np.argmax(scores[members])]
             merged = boxes[lead].copy()
-            merged[:2] = np.average(boxes[members, :2], axis=0, weights=np.maximum(scores[members], 1e-6))
+            if len(members) > 1:
+                w = np.maximum(scores[members], 1e-6)
+                merged[:2] = (boxes[members, :2] * w[:, None]).sum(0) / w.sum()
             leaders.append((lead, merged))
         keep = []
         anchors = np.concatenate([p["boxes"][:, :2] for p in parts]) if parts else np.zeros((0, 2))

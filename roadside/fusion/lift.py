@@ -24,11 +24,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from roadside.config import RigConfig
 from roadside.fusion.config import FusionConfig
+from roadside.fusion.sensors import SensorGeometry
 from roadside.geometry import image_to_ground, transform_points, wrap_angle
-from roadside.kitti.calib import Calib
-from roadside.rig import lidar_to_world
 from roadside.sim.network import ARMS
 
 
@@ -64,16 +62,15 @@ def footprint_extent_along(yaw: np.ndarray, ray_azimuth: np.ndarray, length: np.
     return 0.5 * (np.asarray(length) * np.abs(np.cos(a)) + np.asarray(width) * np.abs(np.sin(a)))
 
 
-def lift_to_road(bbox: np.ndarray, types: np.ndarray, calib: Calib, k: int, rig: RigConfig,
+def lift_to_road(bbox: np.ndarray, types: np.ndarray, geometry: SensorGeometry, k: int,
                  config: FusionConfig) -> tuple[np.ndarray, np.ndarray]:
     """Boxes in the world of camera K's 2D detections (module docstring).
 
     Args:
         bbox: ``(M, 4)`` ``left top right bottom`` pixels of image K.
         types: ``(M,)`` class names (for the default size).
-        calib: the frame's calibration (camera K's intrinsics and pose).
+        geometry: the rig's cameras, road plane and LiDAR pose (``SensorGeometry.of(calib, rig)``).
         k: camera index.
-        rig: the rig (pole height: the road plane; LiDAR pose: lidar -> world).
         config: default sizes and the lift distance limit.
 
     Returns:
@@ -86,9 +83,10 @@ def lift_to_road(bbox: np.ndarray, types: np.ndarray, calib: Calib, k: int, rig:
     if m == 0:
         return np.zeros((0, 7)), np.zeros(0, dtype=bool)
     bottom_centre = np.stack([(bbox[:, 0] + bbox[:, 2]) / 2, bbox[:, 3]], -1)
-    cam_to_lidar = calib.camera_to_lidar(k)
-    ground_lidar, ok = image_to_ground(bottom_centre, calib.intrinsics(k), cam_to_lidar, -rig.height_m)
-    to_world = lidar_to_world(rig)
+    camera = geometry.cameras[k]
+    cam_to_lidar = camera.camera_to_lidar
+    ground_lidar, ok = image_to_ground(bottom_centre, camera.intrinsics, cam_to_lidar, geometry.road_z_lidar)
+    to_world = geometry.lidar_to_world
     ground = transform_points(to_world, np.where(ok[:, None], ground_lidar, 0.0))
     cam_xy = transform_points(to_world, cam_to_lidar[:3, 3])[:2]
     sizes = np.asarray(config.size_of(types), dtype=np.float64).reshape(m, 3)
@@ -98,7 +96,7 @@ def lift_to_road(bbox: np.ndarray, types: np.ndarray, calib: Calib, k: int, rig:
     extent = footprint_extent_along(yaw, azimuth, sizes[:, 0], sizes[:, 1])
     centre = ground[:, :2] + extent[:, None] * np.stack([np.cos(azimuth), np.sin(azimuth)], -1)
     boxes = np.column_stack([centre, ground[:, 2] + sizes[:, 2] / 2, sizes, yaw])
-    distance = np.hypot(centre[:, 0] - rig.pole_xy_m[0], centre[:, 1] - rig.pole_xy_m[1])
+    distance = np.hypot(centre[:, 0] - geometry.pole_xy[0], centre[:, 1] - geometry.pole_xy[1])
     valid = ok & (distance <= config.max_lift_distance_m)
     boxes[~valid] = np.nan
     return boxes, valid

@@ -7,11 +7,13 @@ import numpy as np
 from roadside.config import RigConfig
 from roadside.fusion.detections import CameraDetections, LidarDetections
 from roadside.fusion.lift import road_yaw_prior
+from roadside.fusion.sensors import SensorGeometry
 from roadside.geometry import box_corners, boxes_to_image_2d, transform_points
 from roadside.kitti.calib import calib_from_rig
 
 RIG = RigConfig()
 CALIB = calib_from_rig(RIG)
+GEOM = SensorGeometry.of(CALIB, RIG)
 CAR = (4.35, 1.8, 1.55)
 
 

@@ -7,7 +7,7 @@ from roadside.config import ConfigError, load_profile
 from roadside.fusion.config import DEFAULT_SIZES, FusionConfig
 from roadside.fusion.fuse import fuse_frame, fused_score
 from roadside.fusion.lift import lift_to_road
-from tests.fusion.helpers import CALIB, RIG, box_on_arm, camera, image_boxes, lidar, no_camera
+from tests.fusion.helpers import CALIB, GEOM, RIG, box_on_arm, camera, image_boxes, lidar, no_camera
 
 CFG = FusionConfig()
 
@@ -21,7 +21,7 @@ def four(k: int, det) -> list:
 def test_matched_pair_shares_attributes_and_fuses_scores():
     box = box_on_arm(2, 20.0, -1.75)
     bbox, _ = image_boxes(box[None], 2)
-    state = fuse_frame(lidar(box[None], [0.3], ["Van"]), four(2, camera(bbox, [0.2], ["Car"])), CALIB, RIG, CFG, "000007", 3.5)
+    state = fuse_frame(lidar(box[None], [0.3], ["Van"]), four(2, camera(bbox, [0.2], ["Car"])), GEOM, CFG, "000007", 3.5)
     assert state.counts() == {"matched": 1, "camera": 0, "lidar": 0}  # matched pairs are kept below both thresholds
     assert state.frame_id == "000007" and state.time_s == 3.5
     assert state.types[0] == "Car"  # the camera's class when it names a vehicle type
@@ -31,7 +31,7 @@ def test_matched_pair_shares_attributes_and_fuses_scores():
     np.testing.assert_allclose(state.bbox[0], bbox[0])  # 2D box from the camera
     assert state.scores[0] == pytest.approx(1 - 0.7 * 0.8)
     assert (state.cameras[0], state.lidar_index[0], state.camera_index[0]) == (2, 0, 0)
-    single = fuse_frame(lidar(box[None], [0.3], ["Van"]), four(2, camera(bbox, [0.2], ["vehicle"])), CALIB, RIG, CFG)
+    single = fuse_frame(lidar(box[None], [0.3], ["Van"]), four(2, camera(bbox, [0.2], ["vehicle"])), GEOM, CFG)
     assert single.types[0] == "Van"  # a generic camera class keeps the LiDAR's type
 
 
@@ -45,7 +45,7 @@ def test_fused_score_is_at_least_either_sensor():
 def test_unmatched_lidar_threshold_keeps_or_drops(threshold, kept):
     box = box_on_arm(1, 30.0, 1.75)
     cfg = dataclasses.replace(CFG, lidar_threshold=threshold)
-    state = fuse_frame(lidar(box[None], [0.4]), four(2, no_camera()), CALIB, RIG, cfg)
+    state = fuse_frame(lidar(box[None], [0.4]), four(2, no_camera()), GEOM, cfg)
     assert state.count("lidar") == int(kept)
     if kept:
         assert np.isnan(state.camera_scores[0]) and state.cameras[0] == -1 and state.scores[0] == pytest.approx(0.4)
@@ -56,7 +56,7 @@ def test_unmatched_camera_threshold_keeps_or_drops(threshold, kept):
     box = box_on_arm(3, 20.0, 1.75)
     bbox, _ = image_boxes(box[None], 3)
     cfg = dataclasses.replace(CFG, camera_threshold=threshold)
-    state = fuse_frame(lidar(np.zeros((0, 7)), []), four(3, camera(bbox, [0.4])), CALIB, RIG, cfg)
+    state = fuse_frame(lidar(np.zeros((0, 7)), []), four(3, camera(bbox, [0.4])), GEOM, cfg)
     assert state.count("camera") == int(kept)
     if kept:  # lifted to the road: the exact 2D box of a default-sized car lands near its centre
         assert np.hypot(*(state.boxes[0, :2] - box[:2])) < 0.5
@@ -70,7 +70,7 @@ def test_min_scores_keep_detections_out_of_the_association():
     box = box_on_arm(2, 20.0, -1.75)
     bbox, _ = image_boxes(box[None], 2)
     cfg = dataclasses.replace(CFG, min_lidar_score=0.35)
-    state = fuse_frame(lidar(box[None], [0.3]), four(2, camera(bbox, [0.9])), CALIB, RIG, cfg)
+    state = fuse_frame(lidar(box[None], [0.3]), four(2, camera(bbox, [0.9])), GEOM, cfg)
     assert state.counts() == {"matched": 0, "camera": 1, "lidar": 0}
 
 
@@ -80,11 +80,11 @@ def test_lidar_box_matched_in_two_cameras_is_one_object_with_the_surer_2d_box():
     box = np.array([12.0, 12.0, -3.17 + 0.775, 4.35, 1.8, 1.55, 0.0])  # centre on the 45 degree border
     boxes2d = []
     for k in (2, 3):
-        uv, depth = project_centres(box[None], CALIB, k)
+        uv, depth = project_centres(box[None], GEOM.cameras[k])
         assert depth[0] > 0
         boxes2d.append(np.array([[uv[0, 0] - 20, uv[0, 1] - 15, uv[0, 0] + 20, uv[0, 1] + 15]]))
     cams = [no_camera(), no_camera(), camera(boxes2d[0], [0.6]), camera(boxes2d[1], [0.8])]
-    state = fuse_frame(lidar(box[None], [0.9]), cams, CALIB, RIG, CFG)
+    state = fuse_frame(lidar(box[None], [0.9]), cams, GEOM, CFG)
     assert state.counts() == {"matched": 1, "camera": 0, "lidar": 0}
     assert state.cameras[0] == 3 and state.camera_scores[0] == pytest.approx(0.8)
 
@@ -95,10 +95,10 @@ def test_border_object_matched_in_one_image_and_its_other_view_absorbed():
     b3, s3 = image_boxes(box[None], 3)
     assert s2[0] and s3[0]
     cams = [no_camera(), no_camera(), camera(b2, [0.6]), camera(b3, [0.8])]
-    state = fuse_frame(lidar(box[None], [0.9]), cams, CALIB, RIG, CFG)
+    state = fuse_frame(lidar(box[None], [0.9]), cams, GEOM, CFG)
     # the centre projects into image 2 only; image 3's truncated box lifts next to it and adds nothing
     assert state.counts() == {"matched": 1, "camera": 0, "lidar": 0} and state.cameras[0] == 2
-    strict = fuse_frame(lidar(box[None], [0.9]), cams, CALIB, RIG, dataclasses.replace(CFG, absorb_camera_only=False))
+    strict = fuse_frame(lidar(box[None], [0.9]), cams, GEOM, dataclasses.replace(CFG, absorb_camera_only=False))
     assert strict.counts() == {"matched": 1, "camera": 1, "lidar": 0}
 
 
@@ -107,23 +107,23 @@ def test_cross_camera_merge_makes_one_camera_only_object():
     b2, _ = image_boxes(box[None], 2)
     b3, _ = image_boxes(box[None], 3)
     cams = [no_camera(), no_camera(), camera(b2, [0.6]), camera(b3, [0.8])]
-    state = fuse_frame(lidar(np.zeros((0, 7)), []), cams, CALIB, RIG, CFG)
+    state = fuse_frame(lidar(np.zeros((0, 7)), []), cams, GEOM, CFG)
     assert state.counts() == {"matched": 0, "camera": 1, "lidar": 0}
     assert state.cameras[0] == 3 and state.scores[0] == pytest.approx(0.8)  # the leader is the surer view
-    l2, _ = lift_to_road(b2, np.array(["vehicle"]), CALIB, 2, RIG, CFG)
-    l3, _ = lift_to_road(b3, np.array(["vehicle"]), CALIB, 3, RIG, CFG)
+    l2, _ = lift_to_road(b2, np.array(["vehicle"]), GEOM, 2, CFG)
+    l3, _ = lift_to_road(b3, np.array(["vehicle"]), GEOM, 3, CFG)
     expected = (0.6 * l2[0, :2] + 0.8 * l3[0, :2]) / 1.4
     np.testing.assert_allclose(state.boxes[0, :2], expected)
     # a smaller radius than the two lifts' distance keeps two objects
     apart = float(np.hypot(*(l2[0, :2] - l3[0, :2])))
-    two = fuse_frame(lidar(np.zeros((0, 7)), []), cams, CALIB, RIG, dataclasses.replace(CFG, merge_radius_m=apart * 0.9))
+    two = fuse_frame(lidar(np.zeros((0, 7)), []), cams, GEOM, dataclasses.replace(CFG, merge_radius_m=apart * 0.9))
     assert two.count("camera") == 2
 
 
 def test_two_boxes_of_one_camera_are_never_merged():
     a, b = box_on_arm(2, 20.0, -1.75), box_on_arm(2, 20.0, 1.75)  # side by side, 3.5 m apart
     bbox, _ = image_boxes(np.stack([a, b]), 2)
-    state = fuse_frame(lidar(np.zeros((0, 7)), []), four(2, camera(bbox, [0.9, 0.8])), CALIB, RIG,
+    state = fuse_frame(lidar(np.zeros((0, 7)), []), four(2, camera(bbox, [0.9, 0.8])), GEOM,
                        dataclasses.replace(CFG, merge_radius_m=5.0))
     assert state.count("camera") == 2
 
@@ -134,7 +134,7 @@ def test_camera_only_lift_next_to_a_lidar_object_is_absorbed(absorb, cameras_onl
     bbox, _ = image_boxes(box[None], 2)
     shifted = box.copy()
     shifted[1] += 2.0  # the LiDAR box is off by 2 m sideways: its centre projects outside the 2D box
-    state = fuse_frame(lidar(shifted[None], [0.9]), four(2, camera(bbox, [0.9])), CALIB, RIG,
+    state = fuse_frame(lidar(shifted[None], [0.9]), four(2, camera(bbox, [0.9])), GEOM,
                        dataclasses.replace(CFG, absorb_camera_only=absorb))
     assert state.count("matched") == 0 and state.count("lidar") == 1
     assert state.count("camera") == cameras_only
@@ -146,7 +146,7 @@ def test_unmatched_of_both_kinds_are_ordered_and_numbered():
     ba, _ = image_boxes(a[None], 2)
     bc, _ = image_boxes(c[None], 1)
     cams = [no_camera(), camera(bc, [0.7]), camera(ba, [0.9]), no_camera()]
-    state = fuse_frame(lidar(np.stack([b, a]), [0.8, 0.6]), cams, CALIB, RIG, CFG)
+    state = fuse_frame(lidar(np.stack([b, a]), [0.8, 0.6]), cams, GEOM, CFG)
     assert state.sources.tolist() == ["matched", "lidar", "camera"]
     assert state.ids.tolist() == [0, 1, 2]
     assert state.lidar_index.tolist() == [1, 0, -1]

@@ -5,7 +5,7 @@ import pytest
 
 from roadside.fusion.fuse import fuse_frame
 from roadside.twin.state import TwinState, TwinStateError, format_state, parse_state, read_states, write_states
-from tests.fusion.helpers import CALIB, RIG, box_on_arm, camera, image_boxes, lidar, no_camera
+from tests.fusion.helpers import GEOM, box_on_arm, camera, image_boxes, lidar, no_camera
 
 
 def sample_state(frame_id="000001", time_s=12.5) -> TwinState:
@@ -13,7 +13,7 @@ def sample_state(frame_id="000001", time_s=12.5) -> TwinState:
     ba, _ = image_boxes(a[None], 2)
     bc, _ = image_boxes(c[None], 3)
     cams = [no_camera(), no_camera(), camera(ba, [0.9]), camera(bc, [0.7], ["Car"])]
-    return fuse_frame(lidar(np.stack([a, b]), [0.8, 0.6]), cams, CALIB, RIG, frame_id=frame_id, time_s=time_s)
+    return fuse_frame(lidar(np.stack([a, b]), [0.8, 0.6]), cams, GEOM, frame_id=frame_id, time_s=time_s)
 
 
 def test_round_trip_keeps_every_field(tmp_path):
