@@ -38,6 +38,7 @@ class FrameTruth:
         lidar_points: ``(G,)`` LiDAR returns on the object.
         camera_rows: ``(K, G)`` int: row of the object in ``label_K``, -1 when camera K does not see it.
         camera_bbox: ``(K, G, 4)`` its 2D box in image K (NaN where not seen).
+        camera_occluded: ``(K, G)`` int KITTI occlusion level in ``label_K`` (0-2; 3 where not seen).
         track_id: ``(G,)`` SUMO vehicle id.
         time_s: simulated time, seconds; scenario: the scenario index.
     """
@@ -48,6 +49,7 @@ class FrameTruth:
     lidar_points: np.ndarray
     camera_rows: np.ndarray
     camera_bbox: np.ndarray
+    camera_occluded: np.ndarray
     track_id: np.ndarray
     time_s: float
     scenario: int
@@ -77,7 +79,11 @@ class FrameTruth:
 
     def distance_m(self, rig: RigConfig) -> np.ndarray:
         """``(G,)`` horizontal distance of each centre from the pole, metres."""
-        return np.hypot(self.boxes[:, 0] - rig.pole_xy_m[0], self.boxes[:, 1] - rig.pole_xy_m[1])
+        return self.distance_m_from(rig.pole_xy_m)
+
+    def distance_m_from(self, xy) -> np.ndarray:
+        """``(G,)`` horizontal distance of each centre from the world point ``xy``, metres."""
+        return np.hypot(self.boxes[:, 0] - xy[0], self.boxes[:, 1] - xy[1])
 
 
 def frame_truth(dataset: KittiDataset, frame_id: str, rig: RigConfig) -> FrameTruth:
@@ -93,6 +99,7 @@ def frame_truth(dataset: KittiDataset, frame_id: str, rig: RigConfig) -> FrameTr
     k_cams = len(meta.camera_rows)
     rows = np.full((k_cams, g), -1, dtype=np.int64)
     bbox = np.full((k_cams, g, 4), np.nan)
+    occluded = np.full((k_cams, g), 3, dtype=np.int64)
     for k in range(k_cams):
         cam_labels = dataset.labels(frame_id, k)
         r = meta.camera_rows[k]
@@ -103,7 +110,8 @@ def frame_truth(dataset: KittiDataset, frame_id: str, rig: RigConfig) -> FrameTr
         inside = np.flatnonzero(r >= 0)  # -1: a vehicle beyond the LiDAR's range, not in label_velo
         rows[k, r[inside]] = inside
         bbox[k, r[inside]] = cam_labels.bbox[inside]
+        occluded[k, r[inside]] = cam_labels.occluded[inside]
     return FrameTruth(frame_id=frame_id, boxes=boxes, types=velo.type.astype(str),
                       lidar_points=np.asarray(meta.num_lidar_points, dtype=np.int64), camera_rows=rows,
-                      camera_bbox=bbox, track_id=np.asarray(meta.track_id, dtype=str), time_s=float(meta.time_s),
+                      camera_bbox=bbox, camera_occluded=occluded, track_id=np.asarray(meta.track_id, dtype=str), time_s=float(meta.time_s),
                       scenario=int(meta.scenario))

@@ -1,0 +1,84 @@
+"""The twin over time: an animated GIF of consecutive frames in Fig. 5a's colour code.
+
+Frames are drawn with :func:`roadside.twin.views.plot_twin_bev` over the same fixed background and
+written with imageio; each frame is shown for the simulated time until the next one, so the GIF
+plays in real time. :func:`longest_run` picks the consecutive frames to animate.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from roadside.twin.state import TwinState
+from roadside.twin.views import BevBackground, count_title, plot_twin_bev
+
+
+def longest_run(scenarios: Sequence[int], times_s: Sequence[float], max_gap_s: float = 5.0) -> tuple[int, int]:
+    """``(start, stop)`` of the longest run of consecutive frames: same scenario, increasing time, gaps at most
+    ``max_gap_s``; ties: the first. Frames are in the order given.
+
+    >>> longest_run([0, 0, 1, 1, 1, 2], [1.0, 2.0, 1.0, 2.0, 3.0, 9.0])
+    (2, 5)
+    """
+    if len(scenarios) != len(times_s):
+        raise ValueError(f"{len(scenarios)} scenarios for {len(times_s)} times")
+    if not len(scenarios):
+        raise ValueError("no frames")
+    best, start = (0, 1), 0
+    for i in range(1, len(scenarios) + 1):
+        end = i == len(scenarios) or scenarios[i] != scenarios[i - 1] or not (0 < times_s[i] - times_s[i - 1] <= max_gap_s)
+        if end:
+            if i - start > best[1] - best[0]:
+                best = (start, i)
+            start = i
+    return best
+
+
+def render_frame(state: TwinState, background: BevBackground, size_px: int = 640,
+                 truth_boxes: np.ndarray | None = None) -> np.ndarray:
+    """``(H, W, 3)`` uint8 image of one twin frame (Fig. 5a's view)."""
+    import matplotlib.pyplot as plt
+
+    dpi = 100
+    fig, ax = plt.subplots(figsize=(size_px / dpi, size_px / dpi), dpi=dpi)
+    t = "" if np.isnan(state.time_s) else f" t = {state.time_s:.1f} s"
+    plot_twin_bev(ax, state, background, truth_boxes, title=f"frame {state.frame_id}{t}\n{count_title(state)}")
+    fig.tight_layout()
+    fig.canvas.draw()
+    rgb = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+    plt.close(fig)
+    return rgb
+
+
+def animate_twin(path: str | Path, states: Sequence[TwinState], background: BevBackground, min_seconds: float = 10.0,
+                 size_px: int = 640, truths: Sequence[np.ndarray] | None = None, default_dt_s: float = 1.0) -> Path:
+    """Write an animated GIF of ``states`` (consecutive frames of one scenario) and return its path.
+
+    Each frame lasts until the next one's ``time_s`` (the last as long as the one before; ``default_dt_s``
+    without times). Raises ValueError when the frames span less than ``min_seconds`` of simulated time.
+    """
+    import imageio.v2 as imageio
+
+    from roadside.atomic import write_with
+
+    if not states:
+        raise ValueError("no states to animate")
+    times = np.array([s.time_s for s in states], dtype=np.float64)
+    if np.isnan(times).any():
+        times = np.arange(len(states)) * default_dt_s
+    dt = np.diff(times)
+    if np.any(dt <= 0):
+        raise ValueError("states must be in increasing time order")
+    dt = np.r_[dt, dt[-1] if len(dt) else default_dt_s]
+    span = float(times[-1] - times[0] + dt[-1])
+    if span < min_seconds:
+        raise ValueError(f"{len(states)} frames cover {span:.1f} s of simulated time, less than {min_seconds:g} s")
+    frames = [render_frame(s, background, size_px, None if truths is None else truths[i]) for i, s in enumerate(states)]
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_with(path, lambda tmp: imageio.mimsave(tmp, frames, format="GIF", duration=[float(d) * 1000 for d in dt],
+                                                 loop=0))
+    return path
