@@ -57,6 +57,25 @@ def _evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _fuse(args: argparse.Namespace) -> int:
+    from roadside.config import load_profile
+    from roadside.twin.gain import measure_gain_dataset, write_gain
+    from roadside.twin.state import write_states
+
+    profile = load_profile(args.profile)
+    report = measure_gain_dataset(args.data, args.pred, args.split, profile, lidar_root=args.lidar_pred,
+                                  missing="empty" if args.missing_as_empty else "error", sweep=not args.no_sweep,
+                                  progress=True)
+    d = report.to_dict()
+    for metric in ("precision", "recall", "f1"):
+        row = ", ".join(f"{s} {d[metric][s]}" for s in ("lidar", "camera", "fused"))
+        print(f"{metric:9s} (%, {d['criterion']}): {row}")
+    print(f"wrote {write_gain(report, args.metrics)}")
+    if args.states:
+        print(f"wrote {write_states(args.states, report.states)}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m roadside", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -95,6 +114,22 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--missing-as-empty", action="store_true",
                     help="score a frame without a prediction file as no detections (default: error)")
     ev.set_defaults(func=_evaluate)
+
+    fu = sub.add_parser(
+        "fuse", help="late fusion of a split's detections: twin states and the measured fusion gain",
+        description="Fuse PRED/label_K/ID.txt (2D) with PRED/label_velo/ID.txt (3D, or --lidar-pred) for every frame "
+                    "of a split (the paper's strategy, the profile's fusion: section), score LiDAR only, camera only "
+                    "and fused against label_velo in BEV, and write the gain JSON (and the twin states).")
+    fu.add_argument("--data", required=True, help="dataset folder (manifest.json, ImageSets/, training/)")
+    fu.add_argument("--pred", required=True, help="prediction folder holding label_K/ (and label_velo/)")
+    fu.add_argument("--lidar-pred", default=None, help="separate folder holding the LiDAR's label_velo/")
+    fu.add_argument("--split", required=True, choices=["train", "val", "test"])
+    fu.add_argument("--profile", default="cpu", help="profile name (configs/NAME.yaml) or YAML path")
+    fu.add_argument("--metrics", required=True, help="gain JSON to write (e.g. results/metrics/fusion.json)")
+    fu.add_argument("--states", default=None, help="also write the fused twin states as JSON lines here")
+    fu.add_argument("--no-sweep", action="store_true", help="skip the threshold sweep")
+    fu.add_argument("--missing-as-empty", action="store_true", help="a missing prediction file means no detections")
+    fu.set_defaults(func=_fuse)
     return parser
 
 
@@ -102,11 +137,12 @@ def main(argv: list[str] | None = None) -> int:
     from roadside.config import ConfigError
     from roadside.kitti.errors import KittiFormatError
     from roadside.kitti.export import ExportError
+    from roadside.twin.state import TwinStateError
 
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ConfigError, ExportError, KittiFormatError) as err:
+    except (ConfigError, ExportError, KittiFormatError, TwinStateError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
 

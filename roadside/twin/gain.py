@@ -251,6 +251,7 @@ class GainReport:
             (centre criterion, whole split): ``fused`` over every pair, ``lidar`` / ``camera`` over their own.
         num_frames: frames scored; num_counted / num_ignored: ground-truth objects counted / ignored.
         config: the fusion settings used; source: free-form description of the inputs.
+        states: the fused twin state of every frame (at the configured thresholds).
     """
 
     scores: dict[str, dict[str, SystemScore]]
@@ -260,6 +261,7 @@ class GainReport:
     num_ignored: int
     config: FusionConfig
     source: dict = field(default_factory=dict)
+    states: tuple[TwinState, ...] = ()
 
     def metric(self, name: str, criterion: str = "centre") -> dict[str, float]:
         """``{"lidar": v, "camera": v, "fused": v}`` of ``precision``, ``recall`` or ``f1`` (percent, overall)."""
@@ -362,7 +364,7 @@ def measure_gain(
     counted = int(sum(int(t.counted.sum()) for t in truths))
     total = int(sum(len(t) for t in truths))
     return GainReport(scores=scores, sweep=tuple(rows), num_frames=len(truths), num_counted=counted,
-                      num_ignored=total - counted, config=config)
+                      num_ignored=total - counted, config=config, states=tuple(states["fused"]))
 
 
 def measure_gain_dataset(

@@ -179,3 +179,22 @@ def test_match_frames_checks_its_inputs():
         match_frames([np.zeros((0, 7))], [], [], [], "centre")
     assert match_frames([np.zeros((0, 7))], [np.zeros(0)], [np.zeros((0, 7))], [np.zeros(0, bool)], "centre",
                         GainConfig())[0].det_gt.tolist() == []
+
+
+def test_cli_fuse_writes_gain_and_states(synthetic_root, tmp_path, capsys):
+    from roadside.cli import main
+    from roadside.twin.state import read_states
+
+    ds = KittiDataset(synthetic_root)
+    _write_predictions(ds, ds.frame_ids("val"), tmp_path / "pred", seed=3)
+    rc = main(["fuse", "--data", str(synthetic_root), "--pred", str(tmp_path / "pred"), "--split", "val",
+               "--profile", "smoke", "--metrics", str(tmp_path / "fusion.json"), "--states", str(tmp_path / "twin.jsonl"),
+               "--no-sweep"])
+    assert rc == 0
+    out = capsys.readouterr().out
+    assert "f1" in out and "fusion.json" in out
+    states = read_states(tmp_path / "twin.jsonl")
+    assert [s.frame_id for s in states] == ds.frame_ids("val")
+    assert json.loads((tmp_path / "fusion.json").read_text())["sweep"]["rows"] == []
+    assert main(["fuse", "--data", str(synthetic_root), "--pred", str(tmp_path / "none"), "--split", "val",
+                 "--metrics", str(tmp_path / "x.json")]) == 2

@@ -1,0 +1,153 @@
+"""The near-real-time twin: four images and one sweep in, both detectors, fusion, twin state out.
+
+:class:`OnlineTwin` is written against two small protocols, so any detector fits:
+
+* a 2D detector (:class:`Detector2D`): the list of K camera images -> one
+  :class:`~roadside.fusion.detections.CameraDetections` per image. A detector returning the paper's
+  Eq. (8) rows (``[x, y, l, w, c, s]`` per box, as ``roadside.detect2d`` does) is adapted with
+  :func:`eq8_detector`;
+* a 3D detector (:class:`Detector3D`): the ``(P, 4)`` sweep -> an object with ``boxes`` ``(N, 7)``
+  (lidar frame), ``scores`` ``(N,)`` and ``types`` ``(N,)`` (``roadside.pillars``' ``Detections3D`` is one).
+
+Each :meth:`OnlineTwin.update` times its stages (``detect2d``, ``detect3d``, ``fusion``, and
+``total``, milliseconds, ``time.perf_counter``); :meth:`OnlineTwin.stage_ms` gives their medians.
+With ``parallel=True`` the two detectors run side by side in two threads (both release the GIL
+inside their numerical libraries); ``total`` is then the wall time, less than the sum.
+
+:class:`ReplayDetectors` replays detections recorded earlier (prediction folders), in frame order,
+so the loop and the fusion can be timed before, or without, the detectors themselves.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from typing import Protocol
+
+import numpy as np
+
+from roadside.fusion.config import FusionConfig
+from roadside.fusion.detections import CameraDetections, FrameDetections, LidarDetections, LidarDetectionsLike
+from roadside.fusion.fuse import fuse_frame
+from roadside.fusion.sensors import SensorGeometry
+from roadside.twin.state import TwinState
+
+STAGES = ("detect2d", "detect3d", "fusion", "total")
+
+
+class Detector2D(Protocol):
+    """K images ``(H, W, 3)`` uint8 RGB -> K :class:`CameraDetections` (boxes in each image's pixels)."""
+
+    def __call__(self, images: Sequence[np.ndarray]) -> Sequence[CameraDetections]: ...
+
+
+class Detector3D(Protocol):
+    """A sweep ``(P, 4)`` ``x y z intensity`` (lidar frame) -> detections with ``boxes``, ``scores``, ``types``."""
+
+    def __call__(self, points: np.ndarray) -> LidarDetectionsLike: ...
+
+
+def eq8_detector(detector: Callable[[Sequence[np.ndarray]], Sequence[np.ndarray]], names: Sequence[str]) -> Detector2D:
+    """Adapt a detector returning one Eq. (8) array ``(n, 6)`` per image (``[x, y, l, w, c, s]``) to :class:`Detector2D`.
+
+    >>> det = eq8_detector(lambda images: [np.array([[30.0, 30.0, 40.0, 20.0, 0.0, 0.9]])] * len(images), ["vehicle"])
+    >>> [d.bbox.tolist() for d in det([None, None])]
+    [[[10.0, 20.0, 50.0, 40.0]], [[10.0, 20.0, 50.0, 40.0]]]
+    """
+    def run(images: Sequence[np.ndarray]) -> list[CameraDetections]:
+        return [CameraDetections.from_eq8(rows, names) for rows in detector(images)]
+
+    return run
+
+
+class ReplayDetectors:
+    """Recorded detections played back in order: the k-th call of :attr:`detect_2d` / :attr:`detect_3d`
+    returns frame k's cameras / sweep, whatever the images and points. Raises IndexError past the end."""
+
+    def __init__(self, frames: Sequence[FrameDetections]):
+        self.frames = list(frames)
+        self._i2 = 0
+        self._i3 = 0
+
+    def detect_2d(self, images: Sequence[np.ndarray]) -> Sequence[CameraDetections]:
+        if self._i2 >= len(self.frames):
+            raise IndexError(f"replay: only {len(self.frames)} recorded frames")
+        out = self.frames[self._i2].cameras
+        self._i2 += 1
+        return out
+
+    def detect_3d(self, points: np.ndarray) -> LidarDetections:
+        if self._i3 >= len(self.frames):
+            raise IndexError(f"replay: only {len(self.frames)} recorded frames")
+        out = self.frames[self._i3].lidar
+        self._i3 += 1
+        return out
+
+
+class OnlineTwin:
+    """The twin's update loop (module docstring).
+
+    Args:
+        detect_2d: the camera detector (:class:`Detector2D`).
+        detect_3d: the LiDAR detector (:class:`Detector3D`).
+        geometry: the rig's fixed geometry, ``SensorGeometry.of(calib, rig)`` (built once).
+        config: the fusion settings.
+        parallel: run the two detectors in two threads.
+    """
+
+    def __init__(self, detect_2d: Detector2D, detect_3d: Detector3D, geometry: SensorGeometry,
+                 config: FusionConfig = FusionConfig(), parallel: bool = False):
+        self.detect_2d = detect_2d
+        self.detect_3d = detect_3d
+        self.geometry = geometry
+        self.config = config
+        self.parallel = parallel
+        self.timings: list[dict[str, float]] = []
+        self._pool = ThreadPoolExecutor(max_workers=2) if parallel else None
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+            self._pool = None
+
+    def __enter__(self) -> "OnlineTwin":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    @staticmethod
+    def _timed(fn, arg):
+        t0 = time.perf_counter()
+        out = fn(arg)
+        return out, (time.perf_counter() - t0) * 1000.0
+
+    def update(self, images: Sequence[np.ndarray], points: np.ndarray, frame_id: str = "",
+               time_s: float = math.nan) -> TwinState:
+        """One frame: both detectors, then the fusion. Appends the stage times to :attr:`timings`."""
+        if len(images) != self.geometry.num_cameras:
+            raise ValueError(f"{len(images)} images for a rig of {self.geometry.num_cameras} cameras")
+        t0 = time.perf_counter()
+        if self._pool is not None:
+            f2 = self._pool.submit(self._timed, self.detect_2d, images)
+            f3 = self._pool.submit(self._timed, self.detect_3d, points)
+            (cams, ms2), (lidar, ms3) = f2.result(), f3.result()
+        else:
+            cams, ms2 = self._timed(self.detect_2d, images)
+            lidar, ms3 = self._timed(self.detect_3d, points)
+        if len(cams) != self.geometry.num_cameras:
+            raise ValueError(f"the 2D detector returned {len(cams)} lists for {self.geometry.num_cameras} images")
+        t1 = time.perf_counter()
+        state = fuse_frame(lidar, cams, self.geometry, self.config, frame_id, time_s)
+        t2 = time.perf_counter()
+        self.timings.append({"detect2d": ms2, "detect3d": ms3, "fusion": (t2 - t1) * 1000.0, "total": (t2 - t0) * 1000.0})
+        return state
+
+    def stage_ms(self, skip: int = 0) -> dict[str, float]:
+        """Median milliseconds per stage over the updates after the first ``skip`` (warm-up)."""
+        rows = self.timings[skip:]
+        if not rows:
+            raise ValueError("no timed updates")
+        return {s: float(np.median([r[s] for r in rows])) for s in STAGES}

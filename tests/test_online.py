@@ -1,0 +1,70 @@
+import numpy as np
+import pytest
+
+from roadside.config import RigConfig
+from roadside.fusion.config import FusionConfig
+from roadside.fusion.detections import CameraDetections
+from roadside.fusion.fuse import fuse_frame
+from roadside.fusion.sensors import SensorGeometry
+from roadside.kitti.dataset import KittiDataset
+from roadside.online import STAGES, OnlineTwin, ReplayDetectors, eq8_detector
+from roadside.twin.synthetic import pseudo_detections
+
+RIG = RigConfig()
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    from roadside.twin.synthetic import write_synthetic_dataset
+
+    root = write_synthetic_dataset(tmp_path_factory.mktemp("syn"), frames_per_scenario=3, scenarios=1, seed=4, vehicles=10)
+    ds = KittiDataset(root)
+    ids = ds.frame_ids("test")
+    rng = np.random.default_rng(1)
+    return ds, ids, [pseudo_detections(ds, f, rng) for f in ids]
+
+
+@pytest.mark.parametrize("parallel", [False, True])
+def test_online_loop_equals_offline_fusion_and_times_each_stage(recorded, parallel):
+    ds, ids, dets = recorded
+    geom = SensorGeometry.of(ds.calib(ids[0]), RIG)
+    replay = ReplayDetectors(dets)
+    with OnlineTwin(replay.detect_2d, replay.detect_3d, geom, FusionConfig(), parallel=parallel) as twin:
+        for f, d in zip(ids, dets):
+            state = twin.update([ds.image(f, k) for k in range(4)], ds.points(f), f, 1.0)
+            ref = fuse_frame(d.lidar, d.cameras, geom, FusionConfig(), f, 1.0)
+            np.testing.assert_array_equal(state.sources, ref.sources)
+            np.testing.assert_allclose(state.boxes, ref.boxes)
+        assert len(twin.timings) == 3 and set(twin.timings[0]) == set(STAGES)
+        ms = twin.stage_ms(skip=1)
+        assert all(v >= 0 for v in ms.values()) and ms["total"] >= ms["fusion"]
+    with pytest.raises(IndexError, match="3 recorded frames"):
+        replay.detect_3d(None)
+
+
+def test_online_checks_its_inputs(recorded):
+    ds, ids, dets = recorded
+    geom = SensorGeometry.of(ds.calib(ids[0]), RIG)
+    twin = OnlineTwin(lambda images: [CameraDetections.empty()] * 2, lambda p: dets[0].lidar, geom)
+    with pytest.raises(ValueError, match="3 images for a rig of 4"):
+        twin.update([None] * 3, np.zeros((0, 4)))
+    with pytest.raises(ValueError, match="returned 2 lists"):
+        twin.update([None] * 4, np.zeros((0, 4)))
+    with pytest.raises(ValueError, match="no timed updates"):
+        twin.stage_ms()
+
+
+def test_eq8_adapter_feeds_the_fusion(recorded):
+    ds, ids, dets = recorded
+    geom = SensorGeometry.of(ds.calib(ids[0]), RIG)
+    cams = dets[0].cameras
+
+    def eq8(images):  # a detector speaking Eq. (8): centre, size, class id, score
+        return [np.column_stack([(c.bbox[:, 0] + c.bbox[:, 2]) / 2, (c.bbox[:, 1] + c.bbox[:, 3]) / 2,
+                                 c.bbox[:, 2] - c.bbox[:, 0], c.bbox[:, 3] - c.bbox[:, 1], np.zeros(len(c)), c.scores])
+                for c in cams]
+
+    twin = OnlineTwin(eq8_detector(eq8, ["vehicle"]), lambda p: dets[0].lidar, geom)
+    state = twin.update([None] * 4, np.zeros((0, 4)), ids[0])
+    ref = fuse_frame(dets[0].lidar, cams, geom, FusionConfig(), ids[0])
+    assert state.counts() == ref.counts()
