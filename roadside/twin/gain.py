@@ -24,7 +24,11 @@ objects in the band, precision over the detections in the band.
 ``results/metrics/fusion.json`` (:meth:`GainReport.to_dict`) holds ``precision``, ``recall``, ``f1``
 (each ``{"lidar", "camera", "fused"}``, percent, centre criterion, whole split), the same per band
 under ``by_band``, the IoU criterion under ``bev_iou``, recall by which sensor could see the object
-under ``by_visibility``, and the threshold sweep under ``sweep``.
+under ``by_visibility``, recall of isolated and queued objects under ``by_crowding``, named
+variants of the fusion settings under ``variants`` (``paper_strict``: without our absorption of
+camera-only duplicates), and the threshold sweep under ``sweep``.
+
+Class-agnostic: every detection and every ground-truth object is a "vehicle" (the paper's one class).
 """
 
 from __future__ import annotations
@@ -52,6 +56,11 @@ from roadside.twin.truth import FrameTruth
 SYSTEMS = ("lidar", "camera", "fused")
 CRITERIA = ("centre", "iou")
 VISIBILITY = ("both", "lidar_only", "camera_only")
+CROWDING = ("isolated", "queued")
+#: An object is ``queued`` when another object's centre lies within this distance (a car length and a gap).
+QUEUE_RADIUS_M = 8.0
+#: Variants of the fusion scored beside the configured one (settings changed from it).
+VARIANTS = {"paper_strict": {"absorb_camera_only": False}}
 
 
 @dataclass(frozen=True)
@@ -171,11 +180,13 @@ def _bands(band_edges: Sequence[tuple[float, float]]) -> list[tuple[str, float, 
 @dataclass(frozen=True)
 class SystemScore:
     """One system under one criterion: ``overall`` and ``by_band`` :class:`Counts`, and the counted
-    objects found by visibility class (``both``, ``lidar_only``, ``camera_only``)."""
+    objects found by visibility class (``both``, ``lidar_only``, ``camera_only``) and by crowding
+    (``isolated``, ``queued``: another object within :data:`QUEUE_RADIUS_M`)."""
 
     overall: Counts
     by_band: dict[str, Counts]
     by_visibility: dict[str, Counts]
+    by_crowding: dict[str, Counts]
 
 
 def score_states(states: Sequence[TwinState], truths: Sequence[FrameTruth], rig: RigConfig, criterion: str,
@@ -191,6 +202,7 @@ def score_states(states: Sequence[TwinState], truths: Sequence[FrameTruth], rig:
     overall = Counts()
     by_band = {name: Counts() for name, _, _ in bands}
     by_vis = {v: Counts() for v in VISIBILITY}
+    by_crowd = {c: Counts() for c in CROWDING}
     for state, truth, m in zip(states, truths, matches):
         counted = truth.counted
         d_det = np.hypot(state.boxes[:, 0] - rig.pole_xy_m[0], state.boxes[:, 1] - rig.pole_xy_m[1])
@@ -209,7 +221,13 @@ def score_states(states: Sequence[TwinState], truths: Sequence[FrameTruth], rig:
         for v in VISIBILITY:
             sel = vis == v
             by_vis[v] += Counts(found=int((found & sel).sum()), num_gt=int(sel.sum()))
-    return SystemScore(overall, by_band, by_vis)
+        xy = truth.boxes[:, :2]
+        gap = np.hypot(xy[:, None, 0] - xy[None, :, 0], xy[:, None, 1] - xy[None, :, 1]) + np.diag(np.full(len(xy), np.inf))
+        queued = (gap <= QUEUE_RADIUS_M).any(axis=1) if len(xy) else np.zeros(0, dtype=bool)
+        for name, sel in (("isolated", ~queued), ("queued", queued)):
+            sel = sel & counted
+            by_crowd[name] += Counts(found=int((found & sel).sum()), num_gt=int(sel.sum()))
+    return SystemScore(overall, by_band, by_vis, by_crowd)
 
 
 # --------------------------------------------------------------------------- the three systems
@@ -252,6 +270,7 @@ class GainReport:
         num_frames: frames scored; num_counted / num_ignored: ground-truth objects counted / ignored.
         config: the fusion settings used; source: free-form description of the inputs.
         states: the fused twin state of every frame (at the configured thresholds).
+        variants: ``name -> (Counts, changes)``: the fused system with some settings changed (centre criterion).
     """
 
     scores: dict[str, dict[str, SystemScore]]
@@ -262,6 +281,7 @@ class GainReport:
     config: FusionConfig
     source: dict = field(default_factory=dict)
     states: tuple[TwinState, ...] = ()
+    variants: dict = field(default_factory=dict)
 
     def metric(self, name: str, criterion: str = "centre") -> dict[str, float]:
         """``{"lidar": v, "camera": v, "fused": v}`` of ``precision``, ``recall`` or ``f1`` (percent, overall)."""
@@ -302,6 +322,10 @@ class GainReport:
             "by_visibility": {v: {"recall": {s: self.scores["centre"][s].by_visibility[v].recall for s in SYSTEMS},
                                   "num_gt": self.scores["centre"]["fused"].by_visibility[v].num_gt}
                               for v in VISIBILITY},
+            "by_crowding": {c: {"recall": {s: self.scores["centre"][s].by_crowding[c].recall for s in SYSTEMS},
+                                "num_gt": self.scores["centre"]["fused"].by_crowding[c].num_gt}
+                            for c in CROWDING},
+            "variants": {name: {**_prf(c), "fusion_config_changes": changes} for name, (c, changes) in self.variants.items()},
             "num_frames": self.num_frames,
             "num_gt_counted": self.num_counted,
             "num_gt_ignored": self.num_ignored,
@@ -361,10 +385,15 @@ def measure_gain(
                 sts.append(fuse_frame(lidar, cams, g, cfg, t.frame_id, t.time_s))
             o = score_states(sts, truths, rig, "centre", config.gain, band_edges).overall
             rows.append({"system": system, "lidar_threshold": lt, "camera_threshold": ct, **_prf(o)})
+    variants = {}
+    for name, changes in VARIANTS.items():
+        cfg = dataclasses.replace(config, **changes)
+        sts = [fuse_frame(d.lidar, d.cameras, g, cfg, t.frame_id, t.time_s) for t, d, g in zip(truths, detections, geoms)]
+        variants[name] = (score_states(sts, truths, rig, "centre", config.gain, band_edges).overall, changes)
     counted = int(sum(int(t.counted.sum()) for t in truths))
     total = int(sum(len(t) for t in truths))
     return GainReport(scores=scores, sweep=tuple(rows), num_frames=len(truths), num_counted=counted,
-                      num_ignored=total - counted, config=config, states=tuple(states["fused"]))
+                      num_ignored=total - counted, config=config, states=tuple(states["fused"]), variants=variants)
 
 
 def measure_gain_dataset(

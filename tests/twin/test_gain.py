@@ -198,3 +198,10 @@ def test_cli_fuse_writes_gain_and_states(synthetic_root, tmp_path, capsys):
     assert json.loads((tmp_path / "fusion.json").read_text())["sweep"]["rows"] == []
     assert main(["fuse", "--data", str(synthetic_root), "--pred", str(tmp_path / "none"), "--split", "val",
                  "--metrics", str(tmp_path / "x.json")]) == 2
+
+
+def test_crowding_and_variants_are_reported():
+    truth = truth_of([car(20, 0), car(26, 0), car(60, 0)])  # two queued, one isolated
+    sc = score_states([state_of([car(20, 0), car(60, 0)], [0.9, 0.9])], [truth], RIG, "centre")
+    assert sc.by_crowding["queued"] == Counts(found=1, num_gt=2)
+    assert sc.by_crowding["isolated"] == Counts(found=1, num_gt=1)
