@@ -57,6 +57,52 @@ def _matched_type(camera_type: str, lidar_type: str) -> str:
     return _VEHICLE_TYPES_LOWER.get(str(camera_type).lower(), str(lidar_type))
 
 
+def _camera_only(cameras: Sequence[CameraDetections], unmatched: Sequence[np.ndarray], anchors: np.ndarray,
+                 geometry: SensorGeometry, config: FusionConfig) -> dict | None:
+    """Step 5: the camera-only objects (state columns) from each camera's unmatched rows, or None.
+
+    ``anchors`` ``(A, 2)`` are the BEV centres of the kept LiDAR-backed objects (for the absorption).
+    """
+    lifted, lift_score, lift_cam, lift_row = [], [], [], []
+    for k, det in enumerate(cameras):
+        rows = unmatched[k][det.scores[unmatched[k]] >= config.camera_threshold]
+        if not len(rows):
+            continue
+        boxes, valid = lift_to_road(det.bbox[rows], det.types[rows], geometry, k, config)
+        lifted.append(boxes[valid])
+        lift_score.append(det.scores[rows[valid]])
+        lift_cam.append(np.full(int(valid.sum()), k))
+        lift_row.append(rows[valid])
+    if not lifted:
+        return None
+    boxes, scores = np.concatenate(lifted), np.concatenate(lift_score)
+    cams, rows = np.concatenate(lift_cam), np.concatenate(lift_row)
+    group = merge_across_cameras(boxes, scores, cams, config.merge_radius_m)
+    keep, merged_boxes = [], []
+    for g in range(int(group.max()) + 1 if len(group) else 0):
+        members = np.flatnonzero(group == g)
+        lead = members[np.argmax(scores[members])]
+        merged = boxes[lead].copy()
+        if len(members) > 1:  # score-weighted mean position of the views
+            w = np.maximum(scores[members], 1e-6)
+            merged[:2] = (boxes[members, :2] * w[:, None]).sum(0) / w.sum()
+        if config.absorb_camera_only and len(anchors) and \
+                np.min(np.hypot(*(anchors - merged[:2]).T)) <= config.merge_radius_m:
+            continue
+        keep.append(lead)
+        merged_boxes.append(merged)
+    if not keep:
+        return None
+    idx = np.array(keep)
+    bbox = np.stack([cameras[cams[i]].bbox[rows[i]] for i in idx])
+    types = np.array([cameras[cams[i]].types[rows[i]] for i in idx], dtype="<U16")
+    return {
+        "types": types, "sources": np.full(len(idx), "camera"), "boxes": np.stack(merged_boxes),
+        "scores": scores[idx], "lidar_scores": np.full(len(idx), np.nan), "camera_scores": scores[idx],
+        "cameras": cams[idx], "bbox": bbox, "lidar_index": np.full(len(idx), -1), "camera_index": rows[idx],
+    }
+
+
 def fuse_frame(
     lidar: LidarDetectionsLike,
     cameras: Sequence[CameraDetections],
@@ -127,47 +173,9 @@ def fuse_frame(
             "bbox": np.full((len(li), 4), np.nan), "lidar_index": l_rows[li], "camera_index": np.full(len(li), -1),
         })
     # 4-5: unmatched camera boxes above threshold, lifted, merged across cameras, absorbed
-    lifted, lift_score, lift_cam, lift_row, lift_type, lift_bbox = [], [], [], [], [], []
-    for k, det in enumerate(cameras):
-        rows = cam_rows[k][~cam_used[k]]
-        rows = rows[det.scores[rows] >= config.camera_threshold]
-        if not len(rows):
-            continue
-        boxes, valid = lift_to_road(det.bbox[rows], det.types[rows], geometry, k, config)
-        rows, boxes = rows[valid], boxes[valid]
-        lifted.append(boxes)
-        lift_score.append(det.scores[rows])
-        lift_cam.append(np.full(len(rows), k))
-        lift_row.append(rows)
-        lift_type.append(det.types[rows])
-        lift_bbox.append(det.bbox[rows])
-    if lifted:
-        boxes, scores = np.concatenate(lifted), np.concatenate(lift_score)
-        cams, rows = np.concatenate(lift_cam), np.concatenate(lift_row)
-        types, bboxes = np.concatenate(lift_type), np.concatenate(lift_bbox)
-        group = merge_across_cameras(boxes, scores, cams, config.merge_radius_m)
-        leaders = []
-        for g in range(int(group.max()) + 1 if len(group) else 0):
-            members = np.flatnonzero(group == g)
-            lead = members[np.argmax(scores[members])]
-            merged = boxes[lead].copy()
-            if len(members) > 1:
-                w = np.maximum(scores[members], 1e-6)
-                merged[:2] = (boxes[members, :2] * w[:, None]).sum(0) / w.sum()
-            leaders.append((lead, merged))
-        keep = []
-        anchors = np.concatenate([p["boxes"][:, :2] for p in parts]) if parts else np.zeros((0, 2))
-        for lead, merged in leaders:
-            if config.absorb_camera_only and len(anchors) and \
-                    np.min(np.hypot(*(anchors - merged[:2]).T)) <= config.merge_radius_m:
-                continue
-            keep.append((lead, merged))
-        if keep:
-            idx = np.array([lead for lead, _ in keep])
-            parts.append({
-                "types": types[idx], "sources": np.full(len(idx), "camera"),
-                "boxes": np.stack([b for _, b in keep]), "scores": scores[idx],
-                "lidar_scores": np.full(len(idx), np.nan), "camera_scores": scores[idx], "cameras": cams[idx],
-                "bbox": bboxes[idx], "lidar_index": np.full(len(idx), -1), "camera_index": rows[idx],
-            })
+    unmatched = [rows[~used] for rows, used in zip(cam_rows, cam_used)]
+    anchors = np.concatenate([p["boxes"][:, :2] for p in parts]) if parts else np.zeros((0, 2))
+    camera_only = _camera_only(cameras, unmatched, anchors, geometry, config)
+    if camera_only is not None:
+        parts.append(camera_only)
     return concat_objects(frame_id, time_s, parts)
