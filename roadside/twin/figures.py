@@ -1,0 +1,133 @@
+"""Figs. 5 and 6 and the twin animation of a dataset split, one call each (the notebooks' faces).
+
+:func:`load_split` reads what the figures need once: ground truth, calibrations, both sensors'
+detections (from prediction folders; GT-derived pseudo-detections only when asked for by name,
+for tests and previews) and the sensor geometry of every frame of a split.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from roadside.config import Profile
+from roadside.fusion.detections import FrameDetections, read_frame_detections
+from roadside.fusion.fuse import fuse_frame
+from roadside.fusion.sensors import SensorGeometry
+from roadside.kitti.calib import Calib
+from roadside.kitti.dataset import KittiDataset
+from roadside.twin.state import TwinState
+from roadside.twin.truth import FrameTruth, frame_truth
+from roadside.twin.views import BevBackground
+
+
+@dataclass(frozen=True)
+class SplitData:
+    """One split's frames, aligned: ids, ground truth, calibrations, geometries, detections, and where from."""
+
+    dataset: KittiDataset
+    frame_ids: tuple[str, ...]
+    truths: tuple[FrameTruth, ...]
+    calibs: tuple[Calib, ...]
+    geometries: tuple[SensorGeometry, ...]
+    detections: tuple[FrameDetections, ...]
+    detections_source: str
+
+    def fuse(self, profile: Profile) -> list[TwinState]:
+        """The fused twin state of every frame (the profile's ``fusion:`` settings)."""
+        return [fuse_frame(d.lidar, d.cameras, g, profile.fusion, f, t.time_s)
+                for d, g, f, t in zip(self.detections, self.geometries, self.frame_ids, self.truths)]
+
+
+def load_split(data_root: str | Path, split: str, profile: Profile, pred_root: str | Path | None = None,
+               lidar_root: str | Path | None = None, pseudo_seed: int | None = None,
+               missing: str = "error") -> SplitData:
+    """Read a split for the figures: detections from ``pred_root`` (``label_K/``, and ``label_velo/`` unless
+    ``lidar_root``), or, with ``pseudo_seed`` and no ``pred_root``, GT-derived pseudo-detections
+    (:mod:`roadside.twin.synthetic`; never a result)."""
+    ds = KittiDataset(data_root)
+    ids = tuple(ds.frame_ids(split))
+    if not ids:
+        raise ValueError(f"{data_root}: split {split!r} lists no frames")
+    calibs = tuple(ds.calib(f) for f in ids)
+    truths = tuple(frame_truth(ds, f, profile.rig) for f in ids)
+    if pred_root is not None:
+        dets = tuple(read_frame_detections(pred_root, ids, [c.Tr_velo_to_cam for c in calibs], profile.rig.num_cameras,
+                                           missing=missing, lidar_root=lidar_root))
+        source = f"predictions: {pred_root}" + (f", LiDAR: {lidar_root}" if lidar_root else "")
+    elif pseudo_seed is not None:
+        from roadside.twin.synthetic import pseudo_detections
+
+        rng = np.random.default_rng(pseudo_seed)
+        dets = tuple(pseudo_detections(ds, f, rng) for f in ids)
+        source = f"GT-derived pseudo-detections (seed {pseudo_seed}): not a result"
+    else:
+        raise ValueError("give pred_root (prediction folders) or pseudo_seed (GT-derived pseudo-detections)")
+    geoms = tuple(SensorGeometry.of(c, profile.rig) for c in calibs)
+    return SplitData(ds, ids, truths, calibs, geoms, dets, source)
+
+
+def default_background(data_root: str | Path, profile: Profile, extent_m: float = 60.0) -> BevBackground:
+    """The dataset's SUMO network (``DIR/sumo/intersection.net.xml``) as the BEV background, or the
+    profile's network built into ``build/`` when the dataset has none."""
+    from roadside.paths import BUILD_DIR
+    from roadside.sim.network import build_network
+
+    net = Path(data_root) / "sumo" / "intersection.net.xml"
+    if not net.is_file():
+        net = build_network(profile.traffic, BUILD_DIR / "twin_network").net
+    return BevBackground.from_network(net, extent_m, tuple(profile.rig.pole_xy_m))
+
+
+def best_camera(state: TwinState, num_cameras: int) -> int:
+    """The camera whose 2D boxes the most twin objects carry (ties: the lowest index)."""
+    cams = state.cameras[state.cameras >= 0]
+    return int(np.argmax(np.bincount(cams, minlength=num_cameras))) if len(cams) else 0
+
+
+def figure_5(data: SplitData, states: Sequence[TwinState], profile: Profile, background: BevBackground,
+             out_dir: str | Path, frame: int | None = None, camera: int | None = None) -> dict:
+    """Fig. 5a/b/c of one frame (default: the frame nearest the paper's counts, the camera with most objects).
+
+    Returns ``{"frame": index, "frame_id", "camera", "counts", "paths": {"a", "b", "c"}}``.
+    """
+    from roadside.twin.cases import choose_figure5_frame
+    from roadside.twin.views import save_figure_5
+
+    i = choose_figure5_frame(states) if frame is None else int(frame)
+    k = best_camera(states[i], profile.rig.num_cameras) if camera is None else int(camera)
+    fid = data.frame_ids[i]
+    det = data.detections[i]
+    paths = save_figure_5(out_dir, states[i], background, data.dataset.image(fid, k), det.cameras[k], det.lidar,
+                          data.dataset.points(fid), data.geometries[i], k, data.truths[i].boxes,
+                          profile.fusion.camera_threshold, profile.fusion.lidar_threshold)
+    return {"frame": i, "frame_id": fid, "camera": k, "counts": {"vehicles": len(states[i]), **states[i].counts()},
+            "paths": paths}
+
+
+def figure_6(data: SplitData, profile: Profile, path: str | Path) -> dict:
+    """Fig. 6 from the best case of each kind over the split. Returns ``{"path", "cases": {kind: n}, "shown"}``."""
+    from roadside.twin.cases import find_cases
+    from roadside.twin.views import save_figure_6
+
+    cases = find_cases(data.truths, data.detections, data.geometries, profile.fusion,
+                       width=profile.rig.camera.width_px, height=profile.rig.camera.height_px)
+    out = save_figure_6(path, cases, lambda f, k: data.dataset.image(data.frame_ids[f], k), data.detections,
+                        data.calibs, data.geometries, profile.fusion.camera_threshold, profile.fusion.lidar_threshold)
+    shown = {kind: (c[0].frame_id, c[0].camera) for kind, c in cases.items() if c}
+    return {"path": out, "cases": {kind: len(c) for kind, c in cases.items()}, "shown": shown}
+
+
+def animation(data: SplitData, states: Sequence[TwinState], background: BevBackground, path: str | Path,
+              min_seconds: float = 10.0, size_px: int = 640) -> dict:
+    """A GIF of the longest run of consecutive frames. Returns ``{"path", "frames", "seconds", "first", "last"}``."""
+    from roadside.twin.animate import animate_twin, longest_run
+
+    a, b = longest_run([t.scenario for t in data.truths], [t.time_s for t in data.truths])
+    out = animate_twin(path, states[a:b], background, min_seconds, size_px, [t.boxes for t in data.truths[a:b]])
+    times = [t.time_s for t in data.truths[a:b]]
+    return {"path": out, "frames": b - a, "seconds": float(times[-1] - times[0]) if b - a > 1 else 0.0,
+            "first": data.frame_ids[a], "last": data.frame_ids[b - 1]}

@@ -1,0 +1,32 @@
+import matplotlib
+
+matplotlib.use("Agg")
+
+import pytest
+
+from roadside.config import load_profile
+from roadside.twin.figures import animation, best_camera, default_background, figure_5, figure_6, load_split
+
+PROFILE = load_profile("smoke")
+
+
+def test_split_figures_end_to_end_on_pseudo_detections(synthetic_root, tmp_path):
+    data = load_split(synthetic_root, "test", PROFILE, pseudo_seed=0)
+    assert "not a result" in data.detections_source and len(data.frame_ids) == 4
+    states = data.fuse(PROFILE)
+    bg = default_background(synthetic_root, PROFILE, extent_m=60.0)
+    f5 = figure_5(data, states, PROFILE, bg, tmp_path)
+    assert set(f5["paths"]) == {"a", "b", "c"} and all(p.stat().st_size > 10_000 for p in f5["paths"].values())
+    assert f5["camera"] == best_camera(states[f5["frame"]], 4)
+    assert f5["counts"]["vehicles"] == sum(f5["counts"][s] for s in ("matched", "camera", "lidar"))
+    f6 = figure_6(data, PROFILE, tmp_path / "fig6.png")
+    assert f6["path"].stat().st_size > 10_000 and set(f6["cases"]) == {"lidar_miss", "camera_miss"}
+    with pytest.raises(ValueError, match="less than 10 s"):
+        animation(data, states, bg, tmp_path / "twin.gif")
+    gif = animation(data, states, bg, tmp_path / "twin.gif", min_seconds=3.0, size_px=256)
+    assert gif["frames"] == 4 and gif["seconds"] == 3.0 and gif["path"].is_file()
+
+
+def test_load_split_needs_a_detection_source(synthetic_root):
+    with pytest.raises(ValueError, match="pred_root"):
+        load_split(synthetic_root, "test", PROFILE)
