@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from roadside.atomic import write_text_atomic, write_with
 from roadside.config import RigConfig
 from roadside.fusion.detections import CameraDetections, FrameDetections, LidarDetections
 from roadside.fusion.lift import road_yaw_prior
@@ -235,21 +236,21 @@ def write_synthetic_dataset(root: str | Path, frames_per_scenario: int = 12, sce
                                                    bbox=bbox[sel], truncated=np.round(trunc[sel], 2), occluded=occ)
                 write_labels(t / f"label_{k}" / f"{fid}.txt", lab)
                 img = _image(bbox, sel, depth, colors[rows], cam.width_px, cam.height_px, horizon_v)
-                Image.fromarray(img).save(t / f"image_{k}" / f"{fid}.png")
+                write_with(t / f"image_{k}" / f"{fid}.png", lambda tmp, img=img: Image.fromarray(img).save(tmp, format="PNG"))
                 cam_ids.append(ids[rows][sel])
                 cam_rows.append(sel.astype(np.int64))
                 cam_vis.append(vis[sel])
             write_points(t / "velodyne" / f"{fid}.bin", _points(lidar_boxes, pts, rig, rng))
-            (t / "calib" / f"{fid}.txt").write_text(format_calib(calib))
+            write_text_atomic(t / "calib" / f"{fid}.txt", format_calib(calib))
             meta = FrameMeta(frame_id=fid, scenario=sc, time_s=60.0 + j * dt_s, track_id=ids[rows],
                              vtype=np.array([f"{x.lower()}_0" for x in types[rows]]), num_lidar_points=pts,
                              distance_m=dist, camera_track_id=tuple(cam_ids), camera_rows=tuple(cam_rows),
                              camera_visible=tuple(cam_vis))
-            (t / "meta" / f"{fid}.json").write_text(meta.to_json())
+            write_text_atomic(t / "meta" / f"{fid}.json", meta.to_json())
             splits[split].append(fid)
     (root / "ImageSets").mkdir(exist_ok=True)
     for name, fids in splits.items():
-        (root / "ImageSets" / f"{name}.txt").write_text("".join(f"{f}\n" for f in fids))
-    (root / "manifest.json").write_text(json.dumps({"synthetic": True, "seed": seed, "note": "roadside.twin.synthetic: "
+        write_text_atomic(root / "ImageSets" / f"{name}.txt", "".join(f"{f}\n" for f in fids))
+    write_text_atomic(root / "manifest.json", json.dumps({"synthetic": True, "seed": seed, "note": "roadside.twin.synthetic: "
                                                     "not the simulator; for tests and benchmarks only"}, indent=1))
     return root

@@ -7,7 +7,7 @@ from roadside.config import ConfigError, load_profile
 from roadside.fusion.config import DEFAULT_SIZES, FusionConfig
 from roadside.fusion.fuse import fuse_frame, fused_score
 from roadside.fusion.lift import lift_to_road
-from tests.fusion.helpers import CALIB, GEOM, RIG, box_on_arm, camera, image_boxes, lidar, no_camera
+from tests.fusion.helpers import GEOM, RIG, box_on_arm, camera, image_boxes, lidar, no_camera
 
 CFG = FusionConfig()
 
