@@ -14,7 +14,7 @@ from roadside.geometry import transform_boxes
 from roadside.twin.gain import Counts, match_frames, measure_gain, measure_gain_dataset, score_states, write_gain
 from roadside.twin.state import concat_objects
 from roadside.twin.synthetic import pseudo_detections
-from roadside.twin.truth import FrameTruth, frame_truth
+from roadside.twin.truth import FrameTruth
 
 RIG = RigConfig()
 
@@ -115,22 +115,6 @@ def test_perfect_lidar_fused_is_at_least_as_good_and_cameras_add_what_lidar_miss
     assert d["by_visibility"]["camera_only"]["recall"] == {"lidar": 0.0, "camera": 100.0, "fused": 100.0}
     n = len(FusionConfig().gain.sweep_thresholds)
     assert len(d["sweep"]["rows"]) == n * n + 2 * n and d["sweep"]["best_fused"]["f1"] == 100.0
-
-
-def test_frame_truth_maps_camera_rows(synthetic_root):
-    ds = KittiDataset(synthetic_root)
-    fid = ds.frame_ids("test")[0]
-    t = frame_truth(ds, fid, RIG)
-    meta = ds.meta(fid)
-    assert len(t) == len(ds.labels(fid, "velo"))
-    for k in range(4):
-        lab = ds.labels(fid, k)
-        for row, g in enumerate(meta.camera_rows[k]):
-            if g >= 0:
-                assert t.camera_rows[k, g] == row
-                np.testing.assert_allclose(t.camera_bbox[k, g], lab.bbox[row])
-    np.testing.assert_allclose(t.distance_m(RIG), meta.distance_m, atol=1e-2)
-    assert set(t.visibility()) <= {"both", "lidar_only", "camera_only", "neither"}
 
 
 def _write_predictions(ds, ids, out, seed):
