@@ -70,22 +70,36 @@ def load_split(data_root: str | Path, split: str, profile: Profile, pred_root: s
     return SplitData(ds, ids, truths, calibs, geoms, dets, source)
 
 
-def default_background(data_root: str | Path, profile: Profile, extent_m: float = 60.0) -> BevBackground:
-    """The dataset's SUMO network (``DIR/sumo/intersection.net.xml``) as the BEV background, or the
-    profile's network built into ``build/`` when the dataset has none."""
+def default_background(data_root: str | Path, profile: Profile, extent_m: float = 60.0, kind: str = "scene",
+                       px_per_m: float = 8.0) -> BevBackground:
+    """The fixed BEV background of a dataset's twin.
+
+    ``kind="scene"``: the static world rendered from above (the dataset's network, world seed
+    ``profile.dataset.seed`` as the exporter uses); ``kind="network"``: the SUMO network's surfaces
+    (no OpenGL needed). The network is ``DIR/sumo/intersection.net.xml``, or the profile's built into
+    ``build/`` when the dataset has none.
+    """
     from roadside.paths import BUILD_DIR
     from roadside.sim.network import build_network
 
+    if kind not in ("scene", "network"):
+        raise ValueError(f"kind must be 'scene' or 'network', got {kind!r}")
     net = Path(data_root) / "sumo" / "intersection.net.xml"
     if not net.is_file():
         net = build_network(profile.traffic, BUILD_DIR / "twin_network").net
-    return BevBackground.from_network(net, extent_m, tuple(profile.rig.pole_xy_m))
+    centre = tuple(profile.rig.pole_xy_m)
+    if kind == "network":
+        return BevBackground.from_network(net, extent_m, centre)
+    return BevBackground.from_scene(net, profile.traffic, profile.dataset.seed, extent_m, px_per_m, centre)
 
 
 def best_camera(state: TwinState, num_cameras: int) -> int:
-    """The camera whose 2D boxes the most twin objects carry (ties: the lowest index)."""
-    cams = state.cameras[state.cameras >= 0]
-    return int(np.argmax(np.bincount(cams, minlength=num_cameras))) if len(cams) else 0
+    """The camera with the most matched objects (Fig. 5b shows both sensors), then the most objects with a
+    2D box in it; ties: the lowest index."""
+    cams = state.cameras
+    matched = np.bincount(cams[(cams >= 0) & (state.sources == "matched")], minlength=num_cameras)
+    carried = np.bincount(cams[cams >= 0], minlength=num_cameras)
+    return int(np.lexsort((np.arange(num_cameras), -carried, -matched))[0])
 
 
 def figure_5(data: SplitData, states: Sequence[TwinState], profile: Profile, background: BevBackground,
@@ -103,7 +117,7 @@ def figure_5(data: SplitData, states: Sequence[TwinState], profile: Profile, bac
     det = data.detections[i]
     paths = save_figure_5(out_dir, states[i], background, data.dataset.image(fid, k), det.cameras[k], det.lidar,
                           data.dataset.points(fid), data.geometries[i], k, data.truths[i].boxes,
-                          profile.fusion.camera_threshold, profile.fusion.lidar_threshold)
+                          profile.fusion.min_camera_score, profile.fusion.min_lidar_score)
     return {"frame": i, "frame_id": fid, "camera": k, "counts": {"vehicles": len(states[i]), **states[i].counts()},
             "paths": paths}
 

@@ -58,6 +58,22 @@ class BevBackground:
         return cls(extent_m, centre_xy, None, network_polygons(net_file))
 
     @classmethod
+    def from_scene(cls, net_file: str | Path, traffic, seed: int, extent_m: float = 60.0, px_per_m: float = 8.0,
+                   centre_xy: tuple[float, float] = (0.0, 0.0)) -> "BevBackground":
+        """The static world of the simulation (the same roads, markings, buildings and trees the sensors
+        see), rendered straight down (``roadside.sensors.topdown.render_top_down``; needs headless OpenGL).
+
+        Args:
+            net_file: the dataset's SUMO network; traffic: its ``TrafficConfig``; seed: the world's seed
+                (the dataset seed: the exporter builds its world with it).
+        """
+        from roadside.scene.world import build_world
+        from roadside.sensors.topdown import render_top_down
+
+        world = build_world(net_file, traffic, seed)
+        return cls.from_image(render_top_down(world, extent_m, px_per_m, centre=centre_xy), extent_m, centre_xy)
+
+    @classmethod
     def from_image(cls, image: np.ndarray, extent_m: float, centre_xy: tuple[float, float] = (0.0, 0.0)) -> "BevBackground":
         """A top view of the static world (e.g. ``render_top_down(world, extent_m, px_per_m)``)."""
         image = np.asarray(image)
@@ -217,9 +233,14 @@ def save_figure(fig, path: str | Path, dpi: int = 130) -> Path:
 
 def save_figure_5(out_dir: str | Path, state: TwinState, background: BevBackground, image: np.ndarray,
                   camera: CameraDetections, lidar: LidarDetections, points: np.ndarray, geometry: SensorGeometry,
-                  k: int, truth_boxes: np.ndarray | None = None, camera_threshold: float = 0.0,
-                  lidar_threshold: float = 0.0, prefix: str = "fig5") -> dict[str, Path]:
-    """Write Fig. 5a/b/c of one frame as ``{prefix}a_bev.png``, ``{prefix}b_camera.png``, ``{prefix}c_lidar.png``."""
+                  k: int, truth_boxes: np.ndarray | None = None, camera_min_score: float = 0.0,
+                  lidar_min_score: float = 0.0, prefix: str = "fig5") -> dict[str, Path]:
+    """Write Fig. 5a/b/c of one frame as ``{prefix}a_bev.png``, ``{prefix}b_camera.png``, ``{prefix}c_lidar.png``.
+
+    5b shows the detections that entered the fusion (scores at least the ``min`` scores, as in
+    :class:`~roadside.fusion.config.FusionConfig`); 5c the LiDAR boxes the twin kept, coloured by source
+    (red matched, orange LiDAR-only), over the point cloud.
+    """
     import matplotlib.pyplot as plt
 
     out_dir = Path(out_dir)
@@ -227,12 +248,16 @@ def save_figure_5(out_dir: str | Path, state: TwinState, background: BevBackgrou
     plot_twin_bev(ax, state, background, truth_boxes)
     paths = {"a": save_figure(fig, out_dir / f"{prefix}a_bev.png")}
     fig, ax = plt.subplots(figsize=(8, 6))
-    plot_camera_view(ax, image, camera, lidar, geometry, k, camera_threshold, lidar_threshold)
+    plot_camera_view(ax, image, camera, lidar, geometry, k, camera_min_score, lidar_min_score)
     paths["b"] = save_figure(fig, out_dir / f"{prefix}b_camera.png")
     fig = plt.figure(figsize=(10, 7))
     ax = fig.add_subplot(projection="3d")
-    kept = lidar.select(np.asarray(lidar.scores) >= lidar_threshold)
-    plot_lidar_3d(ax, points, kept.boxes, extent_m=min(background.extent_m, 60.0), road_z=geometry.road_z_lidar)
+    backed = np.flatnonzero(state.lidar_index >= 0)
+    boxes = np.asarray(lidar.boxes).reshape(-1, 7)[state.lidar_index[backed]]
+    colors = [SOURCE_COLORS[str(s)] for s in state.sources[backed]]
+    plot_lidar_3d(ax, points, boxes, extent_m=min(background.extent_m, 60.0), box_colors=colors,
+                  road_z=geometry.road_z_lidar,
+                  title=f"LiDAR view: {len(boxes)} LiDAR boxes in the twin (red matched, orange LiDAR only)")
     paths["c"] = save_figure(fig, out_dir / f"{prefix}c_lidar.png")
     return paths
 

@@ -14,7 +14,7 @@ def test_split_figures_end_to_end_on_pseudo_detections(synthetic_root, tmp_path)
     data = load_split(synthetic_root, "test", PROFILE, pseudo_seed=0)
     assert "not a result" in data.detections_source and len(data.frame_ids) == 4
     states = data.fuse(PROFILE)
-    bg = default_background(synthetic_root, PROFILE, extent_m=60.0)
+    bg = default_background(synthetic_root, PROFILE, extent_m=60.0, kind="network")
     f5 = figure_5(data, states, PROFILE, bg, tmp_path)
     assert set(f5["paths"]) == {"a", "b", "c"} and all(p.stat().st_size > 10_000 for p in f5["paths"].values())
     assert f5["camera"] == best_camera(states[f5["frame"]], 4)
@@ -30,3 +30,25 @@ def test_split_figures_end_to_end_on_pseudo_detections(synthetic_root, tmp_path)
 def test_load_split_needs_a_detection_source(synthetic_root):
     with pytest.raises(ValueError, match="pred_root"):
         load_split(synthetic_root, "test", PROFILE)
+
+
+def test_best_camera_prefers_matched_objects():
+    import numpy as np
+
+    from roadside.twin.state import concat_objects
+
+    n = 4
+    state = concat_objects("0", 0.0, [{
+        "types": np.full(n, "Car"), "sources": np.array(["camera", "camera", "camera", "matched"]),
+        "boxes": np.zeros((n, 7)), "scores": np.ones(n), "lidar_scores": np.ones(n), "camera_scores": np.ones(n),
+        "cameras": np.array([2, 2, 2, 3]), "bbox": np.zeros((n, 4)), "lidar_index": np.arange(n),
+        "camera_index": np.arange(n)}])
+    assert best_camera(state, 4) == 3
+    assert best_camera(state.select(np.array([True, True, True, False])), 4) == 2
+
+
+def test_scene_background_is_the_rendered_world(synthetic_root):
+    bg = default_background(synthetic_root, PROFILE, extent_m=30.0, kind="scene", px_per_m=2.0)
+    assert bg.image.shape == (120, 120, 3) and bg.image.std() > 5  # roads, lawns and roofs, not one colour
+    with pytest.raises(ValueError, match="kind"):
+        default_background(synthetic_root, PROFILE, kind="satellite")
