@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from roadside.config import RigConfig, load_profile
+from roadside.detect2d.predict import write_predictions as write_2d
 from roadside.fusion.config import FusionConfig, GainConfig
 from roadside.fusion.detections import CameraDetections, FrameDetections, LidarDetections
 from roadside.kitti.dataset import KittiDataset
@@ -126,14 +127,11 @@ def _write_predictions(ds, ids, out, seed):
         write_labels(out / "label_velo" / f"{fid}.txt",
                      KittiLabels.from_lidar_boxes(det.lidar.boxes, calib.Tr_velo_to_cam, det.lidar.types,
                                                   score=det.lidar.scores))
-        for k, cam in enumerate(det.cameras):
-            n = len(cam)
-            (out / f"label_{k}").mkdir(parents=True, exist_ok=True)
-            # 2D-only rows; the 3D columns are placeholders the fusion never reads
-            lab = KittiLabels(type=cam.types, truncated=np.zeros(n), occluded=np.zeros(n, np.int64), alpha=np.zeros(n),
-                              bbox=cam.bbox, dimensions=np.ones((n, 3)), location=np.tile([0.0, 1.0, 10.0], (n, 1)),
-                              rotation_y=np.zeros(n), score=cam.scores)
-            write_labels(out / f"label_{k}" / f"{fid}.txt", lab)
+        for k, cam in enumerate(det.cameras):  # as the 2D detector writes them (Eq. 8 rows, no 3D columns)
+            b = cam.bbox
+            rows = np.column_stack([(b[:, 0] + b[:, 2]) / 2, (b[:, 1] + b[:, 3]) / 2, b[:, 2] - b[:, 0],
+                                    b[:, 3] - b[:, 1], np.zeros(len(cam)), cam.scores])
+            write_2d(out, k, fid, rows, ["vehicle"])
 
 
 def test_gain_over_a_split_writes_the_issue_keys(synthetic_root, tmp_path):
