@@ -25,3 +25,6 @@ detect2d:
   infer:
     imgsz: 640
     precision: auto
+fusion:                   # the paper keeps unmatched detections above a threshold it does not state
+  lidar_threshold: 0.5
+  camera_threshold: 0.5

@@ -12,3 +12,4 @@ detect2d:
     batch: 16
     lr0: 0.01
     mosaic: 1.0
+# fusion: the defaults (thresholds 0.5 for unmatched detections; the paper states none).

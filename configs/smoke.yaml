@@ -22,3 +22,6 @@ detect2d:
     device: cpu
   infer:
     imgsz: 320
+fusion:
+  gain:
+    sweep_thresholds: [0.3, 0.5, 0.7]   # a 3 x 3 sweep keeps the smoke notebooks fast

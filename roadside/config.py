@@ -25,6 +25,7 @@ import yaml
 
 from roadside.detect2d.config import Detect2DConfig
 from roadside.evaluate.config import EvalConfig
+from roadside.fusion.config import FusionConfig
 from roadside.paths import CONFIGS_DIR
 
 
@@ -302,6 +303,7 @@ class Profile:
     labels: LabelConfig = field(default_factory=LabelConfig)
     evaluate: EvalConfig = field(default_factory=EvalConfig)
     detect2d: Detect2DConfig = field(default_factory=Detect2DConfig)
+    fusion: FusionConfig = field(default_factory=FusionConfig)
 
 
 # --------------------------------------------------------------------------- loading
