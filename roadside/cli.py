@@ -58,6 +58,70 @@ def _evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _train2d(args: argparse.Namespace) -> int:
+    import json
+
+    from roadside.config import load_profile
+    from roadside.detect2d.train import RunConfigMismatch, default_run_dir, train
+    from roadside.paths import dataset_dir
+
+    profile = load_profile(args.profile)
+    cfg = profile.detect2d
+    run_dir = args.run or default_run_dir(profile.name, cfg)
+    try:
+        result = train(cfg, args.data or dataset_dir(profile.name), run_dir, resume=not args.restart)
+    except (RunConfigMismatch, FileExistsError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    print(json.dumps({"run_dir": str(result.run_dir), "weights": str(result.weights), "epochs": result.epochs,
+                      "train_minutes": round(result.train_minutes, 2), "final": result.final}, indent=1))
+    return 0
+
+
+def _predict2d(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    from roadside.config import load_profile
+    from roadside.detect2d.predict import Detector, predict_dataset
+    from roadside.detect2d.train import default_run_dir
+    from roadside.paths import dataset_dir
+
+    profile = load_profile(args.profile)
+    cfg = profile.detect2d
+    infer = cfg.infer
+    if args.backend:
+        infer = dataclasses.replace(infer, backend=args.backend)
+    weights = args.weights or default_run_dir(profile.name, cfg) / "detector_best.pt"
+    try:
+        detector = Detector.from_weights(weights, infer)
+    except (FileNotFoundError, ValueError) as err:
+        print(f"error: {err} (train first: python -m roadside train2d --profile {args.profile})", file=sys.stderr)
+        return 2
+    n = predict_dataset(detector, args.data or dataset_dir(profile.name), args.split, args.out, cameras=cfg.cameras,
+                        resume=not args.overwrite)
+    print(f"predict2d: {n} frames x {len(cfg.cameras)} cameras written to {args.out} ({weights})")
+    return 0
+
+
+def _fuse(args: argparse.Namespace) -> int:
+    from roadside.config import load_profile
+    from roadside.twin.gain import measure_gain_dataset, write_gain
+    from roadside.twin.state import write_states
+
+    profile = load_profile(args.profile)
+    report = measure_gain_dataset(args.data, args.pred, args.split, profile, lidar_root=args.lidar_pred,
+                                  missing="empty" if args.missing_as_empty else "error", sweep=not args.no_sweep,
+                                  progress=True)
+    d = report.to_dict()
+    for metric in ("precision", "recall", "f1"):
+        row = ", ".join(f"{s} {d[metric][s]}" for s in ("lidar", "camera", "fused"))
+        print(f"{metric:9s} (%, {d['criterion']}): {row}")
+    print(f"wrote {write_gain(report, args.metrics)}")
+    if args.states:
+        print(f"wrote {write_states(args.states, report.states)}")
+    return 0
+
+
 def _pillars_run_dir(profile: str, variant: str):
     from roadside.paths import BUILD_DIR
 
@@ -151,6 +215,39 @@ def build_parser() -> argparse.ArgumentParser:
                     help="score a frame without a prediction file as no detections (default: error)")
     ev.set_defaults(func=_evaluate)
 
+    t2 = sub.add_parser("train2d", help="train the camera detector (YOLOv5, ultralytics) on a KITTI dataset; resumes")
+    t2.add_argument("--profile", default="cpu", help="profile name (configs/NAME.yaml) or YAML path")
+    t2.add_argument("--data", help="KITTI dataset folder (default data/<profile>)")
+    t2.add_argument("--run", help="run folder (default build/detect2d/runs/<profile>-<model>)")
+    t2.add_argument("--restart", action="store_true", help="start over instead of resuming an unfinished run")
+    t2.set_defaults(func=_train2d)
+
+    p2 = sub.add_parser("predict2d", help="write KITTI 2D prediction files PRED/label_K/ID.txt for a split")
+    p2.add_argument("--profile", default="cpu", help="profile name (configs/NAME.yaml) or YAML path")
+    p2.add_argument("--data", help="KITTI dataset folder (default data/<profile>)")
+    p2.add_argument("--split", default="test", choices=("train", "val", "test"))
+    p2.add_argument("--out", required=True, help="prediction folder PRED")
+    p2.add_argument("--weights", help="detector weights (default: the profile's run, detector_best.pt)")
+    p2.add_argument("--backend", choices=("torch", "onnx"), help="override the profile's inference backend")
+    p2.add_argument("--overwrite", action="store_true", help="rerun frames whose prediction files exist")
+    p2.set_defaults(func=_predict2d)
+
+    fu = sub.add_parser(
+        "fuse", help="late fusion of a split's detections: twin states and the measured fusion gain",
+        description="Fuse PRED/label_K/ID.txt (2D) with PRED/label_velo/ID.txt (3D, or --lidar-pred) for every frame "
+                    "of a split (the paper's strategy, the profile's fusion: section), score LiDAR only, camera only "
+                    "and fused against label_velo in BEV, and write the gain JSON (and the twin states).")
+    fu.add_argument("--data", required=True, help="dataset folder (manifest.json, ImageSets/, training/)")
+    fu.add_argument("--pred", required=True, help="prediction folder holding label_K/ (and label_velo/)")
+    fu.add_argument("--lidar-pred", default=None, help="separate folder holding the LiDAR's label_velo/")
+    fu.add_argument("--split", required=True, choices=["train", "val", "test"])
+    fu.add_argument("--profile", default="cpu", help="profile name (configs/NAME.yaml) or YAML path")
+    fu.add_argument("--metrics", required=True, help="gain JSON to write (e.g. results/metrics/fusion.json)")
+    fu.add_argument("--states", default=None, help="also write the fused twin states as JSON lines here")
+    fu.add_argument("--no-sweep", action="store_true", help="skip the threshold sweep")
+    fu.add_argument("--missing-as-empty", action="store_true", help="a missing prediction file means no detections")
+    fu.set_defaults(func=_fuse)
+
     from roadside.pillars.config import VARIANTS
 
     t3 = sub.add_parser("train3d", help="train PointPillars (a variant under a profile's budget), resumable")
@@ -185,11 +282,12 @@ def main(argv: list[str] | None = None) -> int:
     from roadside.config import ConfigError
     from roadside.kitti.errors import KittiFormatError
     from roadside.kitti.export import ExportError
+    from roadside.twin.state import TwinStateError
 
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ConfigError, ExportError, KittiFormatError) as err:
+    except (ConfigError, ExportError, KittiFormatError, TwinStateError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
 
