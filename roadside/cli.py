@@ -61,14 +61,15 @@ def _train2d(args: argparse.Namespace) -> int:
     import json
 
     from roadside.config import load_profile
-    from roadside.detect2d.train import RunConfigMismatch, default_run_dir, train
-    from roadside.paths import dataset_dir
+    from roadside.detect2d.train import RunConfigMismatch, profile_run_dir, train
+    from roadside.kitti.export import default_dataset_dir
 
     profile = load_profile(args.profile)
     cfg = profile.detect2d
-    run_dir = args.run or default_run_dir(profile.name, cfg)
+    data = args.data or default_dataset_dir(profile)
+    run_dir = args.run or profile_run_dir(cfg, data)
     try:
-        result = train(cfg, args.data or dataset_dir(profile.name), run_dir, resume=not args.restart)
+        result = train(cfg, data, run_dir, resume=not args.restart)
     except (RunConfigMismatch, FileExistsError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
@@ -82,21 +83,22 @@ def _predict2d(args: argparse.Namespace) -> int:
 
     from roadside.config import load_profile
     from roadside.detect2d.predict import Detector, predict_dataset
-    from roadside.detect2d.train import default_run_dir
-    from roadside.paths import dataset_dir
+    from roadside.detect2d.train import profile_run_dir
+    from roadside.kitti.export import default_dataset_dir
 
     profile = load_profile(args.profile)
     cfg = profile.detect2d
     infer = cfg.infer
     if args.backend:
         infer = dataclasses.replace(infer, backend=args.backend)
-    weights = args.weights or default_run_dir(profile.name, cfg) / "detector_best.pt"
+    data = args.data or default_dataset_dir(profile)
+    weights = args.weights or profile_run_dir(cfg, data) / "detector_best.pt"
     try:
         detector = Detector.from_weights(weights, infer)
     except (FileNotFoundError, ValueError) as err:
         print(f"error: {err} (train first: python -m roadside train2d --profile {args.profile})", file=sys.stderr)
         return 2
-    n = predict_dataset(detector, args.data or dataset_dir(profile.name), args.split, args.out, cameras=cfg.cameras,
+    n = predict_dataset(detector, data, args.split, args.out, cameras=cfg.cameras,
                         resume=not args.overwrite)
     print(f"predict2d: {n} frames x {len(cfg.cameras)} cameras written to {args.out} ({weights})")
     return 0
@@ -162,14 +164,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     t2 = sub.add_parser("train2d", help="train the camera detector (YOLOv5, ultralytics) on a KITTI dataset; resumes")
     t2.add_argument("--profile", default="cpu", help="profile name (configs/NAME.yaml) or YAML path")
-    t2.add_argument("--data", help="KITTI dataset folder (default data/<profile>)")
-    t2.add_argument("--run", help="run folder (default build/detect2d/runs/<profile>-<model>)")
+    t2.add_argument("--data", help="KITTI dataset folder (default the profile's, data/<profile>-<fingerprint>)")
+    t2.add_argument("--run", help="run folder (default build/detect2d/runs/<model>-<config and data key>)")
     t2.add_argument("--restart", action="store_true", help="start over instead of resuming an unfinished run")
     t2.set_defaults(func=_train2d)
 
     p2 = sub.add_parser("predict2d", help="write KITTI 2D prediction files PRED/label_K/ID.txt for a split")
     p2.add_argument("--profile", default="cpu", help="profile name (configs/NAME.yaml) or YAML path")
-    p2.add_argument("--data", help="KITTI dataset folder (default data/<profile>)")
+    p2.add_argument("--data", help="KITTI dataset folder (default the profile's, data/<profile>-<fingerprint>)")
     p2.add_argument("--split", default="test", choices=("train", "val", "test"))
     p2.add_argument("--out", required=True, help="prediction folder PRED")
     p2.add_argument("--weights", help="detector weights (default: the profile's run, detector_best.pt)")

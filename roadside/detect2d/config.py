@@ -17,7 +17,7 @@ shrink the model and the budget to this 2-core machine and to CI::
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from roadside.kitti.labels import VEHICLE_TYPES
@@ -44,7 +44,11 @@ class TrainConfig:
         epochs: epochs to train (the paper's 300).
         time_hours: if > 0, a wall-clock budget that replaces ``epochs`` (ultralytics' ``time``):
             the run is stretched or cut to finish in that time, with the lr schedule scaled to it.
-        batch: images per optimiser step.
+        batch: images per forward/backward pass.
+        nominal_batch: images per optimiser step (ultralytics' ``nbs``): gradients of
+            ``nominal_batch / batch`` passes are accumulated before a step, and weight decay is scaled
+            to it. YOLOv5's 64 suits hundreds of epochs; on a CPU budget of a few epochs, a step per
+            batch (``nominal_batch = batch``) gives the network four times as many updates.
         lr0, lrf: initial learning rate and final fraction of it (linear decay to ``lr0 * lrf``).
         momentum, weight_decay, warmup_epochs: SGD settings as in YOLOv5.
         optimizer: ``SGD`` (YOLOv5's, what the paper's lr refers to), ``AdamW`` or ``auto``
@@ -55,6 +59,16 @@ class TrainConfig:
         patience: epochs without improvement of the validation fitness before stopping early.
         workers: data-loader processes (ultralytics forces 0 on the CPU, where loading is not the bottleneck).
         cache: keep decoded training images in RAM (about 0.9 MB per 640x480 image).
+        scale: scale augmentation: each training image is resized by a random gain in ``1 +- scale``.
+        precision: arithmetic of the training steps. ``fp32``; ``bf16``: forward and loss under
+            ``torch.autocast(bfloat16)``, on the CPU with the network in channels-last layout (weights,
+            gradients and optimiser stay FP32; ultralytics itself allows BF16 on CUDA only, see
+            :mod:`roadside.detect2d.train`); ``auto``: on a GPU ultralytics' FP16 AMP (YOLOv5's
+            default), on a CPU bf16 where it has AMX tiles, else fp32.
+        frame_step: train on every ``frame_step``-th frame of the train split (all cameras of it):
+            the frames are one simulated second apart, so neighbours look alike and a step of 2
+            halves an epoch while keeping every scenario, vehicle mix and camera.
+        val_frame_step: the same for the ``val`` split, validated after every epoch.
         device: ``auto`` (first GPU, else CPU), ``cpu``, or a CUDA index such as ``0``.
         seed: seed of initialisation, augmentation and sampling.
         save_period: also keep ``weights/epochN.pt`` every that many epochs (``last.pt`` is always kept).
@@ -65,6 +79,7 @@ class TrainConfig:
     epochs: int = 300
     time_hours: float = 0.0
     batch: int = 16
+    nominal_batch: int = 64
     lr0: float = 0.01
     lrf: float = 0.01
     momentum: float = 0.937
@@ -77,6 +92,10 @@ class TrainConfig:
     patience: int = 100
     workers: int = 8
     cache: bool = False
+    scale: float = 0.5
+    precision: str = "auto"
+    frame_step: int = 1
+    val_frame_step: int = 1
     device: str = "auto"
     seed: int = 0
     save_period: int = -1
@@ -88,6 +107,7 @@ class TrainConfig:
         _check(1 <= self.epochs <= 10_000, "epochs", f"must be in [1, 10000], got {self.epochs}")
         _check(0 <= self.time_hours <= 1000, "time_hours", f"must be in [0, 1000], got {self.time_hours}")
         _check(1 <= self.batch <= 1024, "batch", f"must be in [1, 1024], got {self.batch}")
+        _check(1 <= self.nominal_batch <= 4096, "nominal_batch", f"must be in [1, 4096], got {self.nominal_batch}")
         _check(0 < self.lr0 <= 1, "lr0", f"must be in (0, 1], got {self.lr0}")
         _check(0 < self.lrf <= 1, "lrf", f"must be in (0, 1], got {self.lrf}")
         _check(0 <= self.momentum < 1, "momentum", f"must be in [0, 1), got {self.momentum}")
@@ -100,6 +120,11 @@ class TrainConfig:
         _check(0 <= self.fliplr <= 1, "fliplr", f"must be in [0, 1], got {self.fliplr}")
         _check(1 <= self.patience <= 100_000, "patience", f"must be >= 1, got {self.patience}")
         _check(0 <= self.workers <= 64, "workers", f"must be in [0, 64], got {self.workers}")
+        _check(0 <= self.scale < 1, "scale", f"must be in [0, 1), got {self.scale}")
+        _check(self.precision in ("fp32", "bf16", "auto"), "precision",
+               f"must be fp32, bf16 or auto, got {self.precision!r}")
+        _check(1 <= self.frame_step <= 1000, "frame_step", f"must be in [1, 1000], got {self.frame_step}")
+        _check(1 <= self.val_frame_step <= 1000, "val_frame_step", f"must be in [1, 1000], got {self.val_frame_step}")
         _check(self.device == "auto" or self.device == "cpu" or bool(re.fullmatch(r"\d+(,\d+)*", self.device)),
                "device", f"must be auto, cpu or CUDA indices like 0 or 0,1; got {self.device!r}")
         _check(self.save_period == -1 or self.save_period >= 1, "save_period",
@@ -150,6 +175,36 @@ class InferConfig:
 
 
 @dataclass(frozen=True)
+class CompareConfig:
+    """Table 3 remade on our data: several detector families trained like the profile's own, under one budget.
+
+    Each model is trained with the profile's :class:`TrainConfig` except the budget (``epochs``,
+    ``time_hours``), so the rows differ only in the network. When the budget equals the profile's
+    own, the row of the profile's model is the profile's run itself (same configuration and data,
+    same run folder, see :func:`roadside.detect2d.train.default_run_dir`).
+
+    Attributes:
+        models: model names (ultralytics YAMLs), one row each; the paper's Table 3 compares YOLOv5
+            with other common detectors, here YOLOv5n/s and newer families the package builds.
+        epochs: epochs per model.
+        time_hours: if > 0, a wall-clock budget per model instead (ultralytics' ``time``): fair on one
+            machine, but the epochs it allows depend on the machine and its load.
+    """
+
+    models: tuple[str, ...] = ("yolov5n", "yolov5s", "yolov8n", "yolo11n")
+    epochs: int = 300
+    time_hours: float = 0.0
+
+    def __post_init__(self) -> None:
+        _check(len(self.models) >= 1 and len(set(self.models)) == len(self.models), "models",
+               f"need distinct model names, got {list(self.models)}")
+        for m in self.models:
+            _check(bool(_MODEL_NAME.match(m)), "models", f"expected ultralytics model names such as yolov5n, got {m!r}")
+        _check(1 <= self.epochs <= 10_000, "epochs", f"must be in [1, 10000], got {self.epochs}")
+        _check(0 <= self.time_hours <= 1000, "time_hours", f"must be in [0, 1000], got {self.time_hours}")
+
+
+@dataclass(frozen=True)
 class Detect2DConfig:
     """The camera detector: which model, which classes and cameras, how it is trained and run.
 
@@ -162,6 +217,7 @@ class Detect2DConfig:
         cameras: the cameras whose images make up the dataset (each image is one sample).
         train: :class:`TrainConfig`.
         infer: :class:`InferConfig`.
+        compare: :class:`CompareConfig` (Table 3).
     """
 
     model: str = "yolov5s"
@@ -169,6 +225,7 @@ class Detect2DConfig:
     cameras: tuple[int, ...] = (0, 1, 2, 3)
     train: TrainConfig = field(default_factory=TrainConfig)
     infer: InferConfig = field(default_factory=InferConfig)
+    compare: CompareConfig = field(default_factory=CompareConfig)
 
     def __post_init__(self) -> None:
         is_yaml = self.model.endswith((".yaml", ".yml"))
@@ -199,6 +256,20 @@ class Detect2DConfig:
     @property
     def num_classes(self) -> int:
         return len(self.class_names)
+
+    def variant(self, model: str) -> "Detect2DConfig":
+        """This configuration with another ``model`` and the :class:`CompareConfig` budget (a Table 3 row).
+
+        >>> c = Detect2DConfig(model="yolov5n", train=TrainConfig(epochs=30), compare=CompareConfig(epochs=10))
+        >>> v = c.variant("yolov8n")
+        >>> v.model, v.train.epochs, v.train.lr0 == c.train.lr0
+        ('yolov8n', 10, True)
+        >>> same = Detect2DConfig(model="yolov5n", train=TrainConfig(epochs=10), compare=CompareConfig(epochs=10))
+        >>> same.variant("yolov5n") == same, c.variant("yolov5n") == c
+        (True, False)
+        """
+        train = replace(self.train, epochs=self.compare.epochs, time_hours=self.compare.time_hours)
+        return replace(self, model=model, train=train)
 
     def class_of_type(self, kitti_type: str) -> int | None:
         """Class id of a KITTI object type, or None for a type the detector does not learn (``DontCare``...)."""

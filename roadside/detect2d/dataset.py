@@ -11,8 +11,9 @@ the view is a folder of symbolic links to them beside the label files it writes:
                                           truncated, occluded, pixel box (for per-type analysis)
     VIEW/view.json                        source, fingerprint, classes, cameras, counts
 
-Each camera image is one sample; camera K's boxes come from ``label_K``, read through
-:class:`roadside.kitti.dataset.KittiDataset`. The class of a line is the paper's single
+Each camera image is one sample; with ``frame_step`` (``val_frame_step``) above 1 only every that
+many frames of ``train`` (``val``) are in the view (the test split stays whole). Camera K's boxes
+come from ``label_K``, read through :class:`roadside.kitti.dataset.KittiDataset`. The class of a line is the paper's single
 ``vehicle`` (every KITTI vehicle type) or, with ``single_class=False``, one class per type; the
 KITTI type of every line stays in ``objects.csv`` either way, so multi-class work needs no new
 conversion of the source. ``DontCare`` and non-vehicle rows are not written (ultralytics has
@@ -157,12 +158,29 @@ def _available_splits(ds: KittiDataset) -> list[str]:
     return [s for s in SPLITS if (ds.root / "ImageSets" / f"{s}.txt").is_file()]
 
 
+def frame_step(cfg: Detect2DConfig, split: str) -> int:
+    """Every how many frames of ``split`` the view takes: ``cfg.train.frame_step`` for ``train``,
+    ``val_frame_step`` for ``val``, 1 for ``test`` (the held-out split is always whole).
+
+    >>> from roadside.detect2d.config import TrainConfig
+    >>> c = Detect2DConfig(train=TrainConfig(frame_step=2, val_frame_step=4))
+    >>> [frame_step(c, s) for s in ("train", "val", "test")]
+    [2, 4, 1]
+    """
+    return {"train": cfg.train.frame_step, "val": cfg.train.val_frame_step}.get(split, 1)
+
+
+def view_frame_ids(ds: KittiDataset, split: str, cfg: Detect2DConfig) -> list[str]:
+    """The frames of ``split`` in the view: every :func:`frame_step`-th, starting with the first."""
+    return ds.frame_ids(split)[::frame_step(cfg, split)]
+
+
 def _fingerprint(ds: KittiDataset, cfg: Detect2DConfig, splits: list[str]) -> str:
     h = hashlib.sha256()
     h.update(json.dumps({"version": VIEW_VERSION, "source": str(ds.root.resolve()), "names": cfg.class_names,
                          "single_class": cfg.single_class, "cameras": list(cfg.cameras), "splits": splits}).encode())
     for split in splits:
-        h.update(("\n".join(ds.frame_ids(split)) + f"|{split}|").encode())
+        h.update(("\n".join(view_frame_ids(ds, split, cfg)) + f"|{split}|").encode())
     for k in cfg.cameras:
         folder = ds.training / f"label_{k}"
         if folder.is_dir():
@@ -174,11 +192,13 @@ def _fingerprint(ds: KittiDataset, cfg: Detect2DConfig, splits: list[str]) -> st
 
 
 def default_view_dir(dataset_root: str | Path, cfg: Detect2DConfig) -> Path:
-    """``build/detect2d/views/<dataset name>-<hash of its path>-<classes>-c<cameras>``."""
+    """``build/detect2d/views/<dataset name>-<hash of its path>-<classes>-c<cameras>[-s<train>x<val> frame steps]``."""
     root = Path(dataset_root).resolve()
     tag = hashlib.sha256(str(root).encode()).hexdigest()[:8]
     classes = "1class" if cfg.single_class else "types"
-    return BUILD_DIR / "detect2d" / "views" / f"{root.name}-{tag}-{classes}-c{''.join(map(str, cfg.cameras))}"
+    steps = (cfg.train.frame_step, cfg.train.val_frame_step)
+    step = "" if steps == (1, 1) else f"-s{steps[0]}x{steps[1]}"
+    return BUILD_DIR / "detect2d" / "views" / f"{root.name}-{tag}-{classes}-c{''.join(map(str, cfg.cameras))}{step}"
 
 
 def load_view(view_dir: str | Path) -> YoloView:
@@ -233,7 +253,7 @@ def build_yolo_view(dataset_root: str | Path, cfg: Detect2DConfig, out_dir: str 
             (tmp / "images" / split).mkdir(parents=True)
             (tmp / "labels" / split).mkdir(parents=True)
             images[split] = objects[split] = 0
-            for frame_id in ds.frame_ids(split):
+            for frame_id in view_frame_ids(ds, split, cfg):
                 for k in cfg.cameras:
                     image = ds.image_path(frame_id, k).resolve()
                     width, height = _image_size(image)
@@ -275,3 +295,20 @@ def read_objects(view: YoloView) -> list[dict[str, str]]:
     """The rows of ``objects.csv``: one dict per label line (split, image, line, kitti_type, class_id...)."""
     with open(view.root / "objects.csv", newline="") as f:
         return list(csv.DictReader(f))
+
+
+def view_summary(view: YoloView) -> list[dict]:
+    """One row per split of a view: images, label lines, lines per KITTI type, images without a vehicle."""
+    objects = read_objects(view)
+    rows = []
+    for split, n_images in view.images.items():
+        mine = [o for o in objects if o["split"] == split]
+        types: dict[str, int] = {}
+        for o in mine:
+            types[o["kitti_type"]] = types.get(o["kitti_type"], 0) + 1
+        labelled = {o["image"] for o in mine}
+        rows.append({"split": split, "images": n_images, "objects": len(mine),
+                     "objects_per_image": round(len(mine) / n_images, 2) if n_images else 0.0,
+                     **{t: types.get(t, 0) for t in sorted(types)},
+                     "images_without_vehicles": n_images - len(labelled)})
+    return rows

@@ -1,6 +1,7 @@
 """Training: ultralytics' detection trainer on our dataset view, resumable, with our own records.
 
-A run folder (default ``build/detect2d/runs/<profile>-<model>``) holds::
+A run folder (default ``build/detect2d/runs/<model>-<key>``, the key a digest of the configuration
+and the data, :func:`default_run_dir`) holds::
 
     RUN/weights/last.pt, best.pt     ultralytics' checkpoints (pickled; read only by ultralytics, to resume)
     RUN/detector_last.pt             our weights-only checkpoints (see roadside.detect2d.model), written
@@ -16,7 +17,15 @@ the same configuration, returns at once when it holds a finished one, and refuse
 different configuration into an existing run.
 
 The network is built from the model YAML with ``pretrained=False``: no weights are loaded or
-fetched. On a GPU, ultralytics' AMP self-test would download ``yolo26n.pt``; it is replaced for the
+fetched.
+
+BF16 on the CPU (``precision: bf16``, or ``auto`` on a CPU with AMX tiles): ultralytics accepts
+``amp="bf16"`` but its ``autocast`` helper refuses BF16 off CUDA, and it keeps the network in the
+contiguous layout on the CPU. For the duration of training :func:`_cpu_bf16` routes that helper to
+``torch.autocast("cpu", torch.bfloat16)`` (training steps and the per-epoch validation), and a
+callback moves the network and its EMA copy to channels-last before the first step, the layout
+oneDNN's BF16 convolutions want. Weights, gradients and the optimiser stay FP32 (no loss scaling is
+needed for BF16); checkpoints are written in FP32 and NCHW as always. On a GPU, ultralytics' AMP self-test would download ``yolo26n.pt``; it is replaced for the
 duration of training by :func:`offline_amp_check`, which compares FP32 and autocast outputs of the
 model being trained instead.
 """
@@ -77,11 +86,6 @@ class TrainResult:
     view: YoloView
 
 
-def default_run_dir(profile_name: str, cfg: Detect2DConfig) -> Path:
-    """``build/detect2d/runs/<profile>-<model>``."""
-    return BUILD_DIR / "detect2d" / "runs" / f"{profile_name}-{cfg.model_name}"
-
-
 def run_signature(cfg: Detect2DConfig, view: YoloView) -> dict:
     """What must match for a run to be resumed: model, classes, cameras, the data (view fingerprint), training
     settings except the device and loader workers."""
@@ -92,15 +96,53 @@ def run_signature(cfg: Detect2DConfig, view: YoloView) -> dict:
             "source": str(view.source), "data": view.fingerprint}
 
 
+def default_run_dir(cfg: Detect2DConfig, view: YoloView) -> Path:
+    """``build/detect2d/runs/<model>-<key>``: one folder per configuration and data.
+
+    The key is a digest of :func:`run_signature`, so two profiles (or a profile and a Table 3
+    variant) that train the same model the same way on the same data share one run, and a
+    changed setting or dataset gets a new folder instead of a refusal to resume.
+    """
+    from roadside.config import fingerprint
+
+    return BUILD_DIR / "detect2d" / "runs" / f"{cfg.model_name}-{fingerprint(run_signature(cfg, view))}"
+
+
+def profile_run_dir(cfg: Detect2DConfig, dataset_root: str | Path, view_dir: str | Path | None = None) -> Path:
+    """:func:`default_run_dir` of ``cfg`` on a KITTI dataset folder (builds or reuses its dataset view)."""
+    return default_run_dir(cfg, build_yolo_view(dataset_root, cfg, view_dir))
+
+
+def on_cpu(device: str) -> bool:
+    """Whether a :class:`~roadside.detect2d.config.TrainConfig` device trains on the CPU (``auto`` without a GPU)."""
+    return device == "cpu" or (device == "auto" and not torch.cuda.is_available())
+
+
+def resolve_train_precision(precision: str, device: str) -> str:
+    """``fp32``, ``bf16`` or ``fp16`` (ultralytics' AMP, GPU only) for a training ``precision`` on ``device``.
+
+    >>> resolve_train_precision("fp32", "cpu"), resolve_train_precision("bf16", "cpu")
+    ('fp32', 'bf16')
+    """
+    from roadside.detect2d.runtime import cpu_has_amx
+
+    if precision != "auto":
+        return precision
+    if on_cpu(device):
+        return "bf16" if cpu_has_amx() else "fp32"
+    return "fp16"
+
+
 def ultralytics_train_args(cfg: Detect2DConfig, view: YoloView, run_dir: Path) -> dict:
     """Keyword arguments of ``YOLO.train`` for ``cfg`` (exposed for inspection and tests)."""
     t = cfg.train
+    amp = {"fp32": False, "bf16": "bf16", "fp16": True}[resolve_train_precision(t.precision, t.device)]
     return {
         "data": str(view.data_yaml), "save_dir": str(run_dir), "exist_ok": True, "pretrained": False,
-        "epochs": t.epochs, "time": t.time_hours if t.time_hours > 0 else None, "imgsz": t.imgsz, "batch": t.batch,
+        "epochs": t.epochs, "time": t.time_hours if t.time_hours > 0 else None, "imgsz": t.imgsz, "batch": t.batch, "nbs": t.nominal_batch,
         "lr0": t.lr0, "lrf": t.lrf, "momentum": t.momentum, "weight_decay": t.weight_decay,
         "warmup_epochs": t.warmup_epochs, "optimizer": t.optimizer, "mosaic": t.mosaic, "close_mosaic": t.close_mosaic,
-        "fliplr": t.fliplr, "patience": t.patience, "workers": t.workers, "cache": "ram" if t.cache else False,
+        "fliplr": t.fliplr, "scale": t.scale, "amp": amp, "patience": t.patience, "workers": t.workers, "cache": "ram" if t.cache else False,
         "device": None if t.device == "auto" else t.device, "seed": t.seed, "deterministic": True,
         "save_period": t.save_period, "plots": t.plots, "single_cls": False, "val": True, "verbose": True,
     }
@@ -138,6 +180,42 @@ def _no_download_amp_check() -> Iterator[None]:
         yield
     finally:
         trainer_module.check_amp = original
+
+
+@contextlib.contextmanager
+def _cpu_bf16(enabled: bool) -> Iterator[None]:
+    """Let ultralytics' trainer and validator autocast to BF16 on the CPU (its helper allows BF16 on CUDA only)."""
+    if not enabled:
+        yield
+        return
+    import ultralytics.engine.trainer as trainer_module
+    import ultralytics.engine.validator as validator_module
+
+    originals = trainer_module.autocast, validator_module.autocast
+
+    def trainer_autocast(enabled, device: str = "cuda"):
+        if device == "cpu" and enabled is torch.bfloat16:
+            return torch.autocast("cpu", dtype=torch.bfloat16)
+        return originals[0](enabled, device=device)
+
+    def validator_autocast(enabled, device: str = "cuda"):
+        # the validator asks for FP16 on GPUs only; on the CPU of a BF16 run it validates in BF16 as well
+        if device == "cpu":
+            return torch.autocast("cpu", dtype=torch.bfloat16)
+        return originals[1](enabled, device=device)
+
+    trainer_module.autocast, validator_module.autocast = trainer_autocast, validator_autocast
+    try:
+        yield
+    finally:
+        trainer_module.autocast, validator_module.autocast = originals
+
+
+def _channels_last(trainer) -> None:
+    """``on_pretrain_routine_end``: the network and its EMA copy in channels-last layout (BF16 on the CPU)."""
+    trainer.model.to(memory_format=torch.channels_last)
+    if getattr(trainer, "ema", None) is not None:
+        trainer.ema.ema.to(memory_format=torch.channels_last)
 
 
 # --------------------------------------------------------------------------- our records
@@ -232,7 +310,8 @@ def train(cfg: Detect2DConfig, dataset_root: str | Path, run_dir: str | Path, re
     Args:
         cfg: the ``detect2d`` section of a profile.
         dataset_root: the KITTI dataset (its ``train`` split trains, ``val`` selects ``best``).
-        run_dir: the run folder (see the module docstring); :func:`default_run_dir` names one per profile.
+        run_dir: the run folder (see the module docstring); :func:`default_run_dir` names one per
+            configuration and data.
         resume: continue an unfinished run found in ``run_dir``; False starts over (deleting that run).
         view_dir: where the dataset view goes (default: per dataset under ``build/detect2d/views``).
         callbacks: extra ultralytics callbacks ``{event: fn(trainer)}``, run after this module's own
@@ -267,13 +346,16 @@ def train(cfg: Detect2DConfig, dataset_root: str | Path, run_dir: str | Path, re
     run_dir.mkdir(parents=True, exist_ok=True)
 
     recorder = _Recorder(run_dir, signature, cfg.class_names, cfg.train.imgsz)
+    cpu_bf16 = on_cpu(cfg.train.device) and resolve_train_precision(cfg.train.precision, cfg.train.device) == "bf16"
 
     def attach(model) -> None:
         recorder.attach(model)
+        if cpu_bf16:
+            model.add_callback("on_pretrain_routine_end", _channels_last)
         for event, fn in (callbacks or {}).items():
             model.add_callback(event, fn)
 
-    with _no_download_amp_check():
+    with _no_download_amp_check(), _cpu_bf16(cpu_bf16):
         if resumable:
             model = YOLO(str(last), task="detect")
             attach(model)

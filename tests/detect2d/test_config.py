@@ -3,7 +3,7 @@ import dataclasses
 import pytest
 
 from roadside.config import ConfigError, load_profile
-from roadside.detect2d.config import Detect2DConfig, InferConfig, TrainConfig
+from roadside.detect2d.config import CompareConfig, Detect2DConfig, InferConfig, TrainConfig
 
 
 def test_paper_profile_is_table_5():
@@ -62,3 +62,27 @@ def test_profile_error_names_file_and_key(tmp_path):
 def test_frozen():
     with pytest.raises(dataclasses.FrozenInstanceError):
         Detect2DConfig().model = "yolov5s"
+
+
+@pytest.mark.parametrize("cls, kwargs, match", [
+    (TrainConfig, {"precision": "fp16"}, "precision: must be fp32, bf16 or auto"),
+    (TrainConfig, {"frame_step": 0}, r"frame_step: must be in \[1, 1000\]"),
+    (TrainConfig, {"val_frame_step": 0}, r"val_frame_step: must be in \[1, 1000\]"),
+    (TrainConfig, {"scale": 1.5}, r"scale: must be in \[0, 1\)"),
+    (CompareConfig, {"models": ("yolov5n", "yolov5n")}, "models: need distinct"),
+    (CompareConfig, {"models": ("resnet50",)}, "models: expected ultralytics model names"),
+    (CompareConfig, {"epochs": 0}, r"epochs: must be in \[1, 10000\]"),
+])
+def test_bad_training_budget_values(cls, kwargs, match):
+    with pytest.raises(ConfigError, match=match):
+        cls(**kwargs)
+
+
+def test_table3_variants_share_everything_but_model_and_budget():
+    cfg = load_profile("cpu").detect2d
+    variants = [cfg.variant(m) for m in cfg.compare.models]
+    assert [v.model for v in variants] == list(cfg.compare.models)
+    for v in variants:
+        assert (v.train.epochs, v.train.time_hours) == (cfg.compare.epochs, cfg.compare.time_hours)
+        assert dataclasses.replace(v.train, epochs=cfg.train.epochs, time_hours=cfg.train.time_hours) == cfg.train
+        assert v.infer == cfg.infer and v.cameras == cfg.cameras

@@ -123,3 +123,30 @@ def test_missing_image(dataset, tmp_path):
     (dataset / "training" / "image_3" / "000000.png").unlink()
     with pytest.raises(KittiFormatError, match=r"image_3/000000\.png: missing frame 000000 of camera 3"):
         build_yolo_view(dataset, Detect2DConfig(), tmp_path / "view")
+
+
+def test_frame_steps_thin_train_and_val_but_never_test(dataset, tmp_path):
+    from roadside.detect2d.config import TrainConfig
+    from roadside.detect2d.dataset import default_view_dir
+
+    cfg = Detect2DConfig(train=TrainConfig(frame_step=2, val_frame_step=1))
+    view = build_yolo_view(dataset, cfg, tmp_path / "view")
+    ds = KittiDataset(dataset)
+    kept = ds.frame_ids("train")[::2]
+    assert view.images == {"train": 4 * len(kept), "val": 4, "test": 4}
+    assert sorted({parse_sample_name(p.stem)[1] for p in view.image_dir("train").iterdir()}) == kept
+    assert view.fingerprint != build_yolo_view(dataset, Detect2DConfig(), tmp_path / "v1").fingerprint
+    assert default_view_dir(dataset, cfg).name.endswith("-s2x1")
+    assert default_view_dir(dataset, Detect2DConfig()).name.endswith("-c0123")
+
+
+def test_view_summary_counts_per_split_and_type(dataset, tmp_path):
+    from roadside.detect2d.dataset import view_summary
+
+    view = build_yolo_view(dataset, Detect2DConfig(), tmp_path / "view")
+    rows = {r["split"]: r for r in view_summary(view)}
+    assert set(rows) == {"train", "val", "test"}
+    for split, r in rows.items():
+        assert r["images"] == view.images[split] and r["objects"] == view.objects[split]
+        assert sum(r.get(t, 0) for t in ("Car", "Van", "Truck", "Bus")) == r["objects"]
+        assert r["images_without_vehicles"] == 0  # the tiny images have 1-3 vehicles each

@@ -109,3 +109,59 @@ def test_train_arguments_follow_the_profile(tiny_dataset, tmp_path):
 def test_amp_check_needs_no_download():
     net = torch.nn.Conv2d(3, 4, 3)
     assert offline_amp_check(net) is False  # CPU: no AMP, and nothing was fetched to decide it
+
+
+def test_precision_resolution_and_amp_argument(tiny_dataset, tmp_path, monkeypatch):
+    from roadside.detect2d import runtime
+    from roadside.detect2d.dataset import build_yolo_view
+    from roadside.detect2d.train import resolve_train_precision
+
+    monkeypatch.setattr(runtime, "cpu_has_amx", lambda: True)
+    assert resolve_train_precision("auto", "cpu") == "bf16"
+    monkeypatch.setattr(runtime, "cpu_has_amx", lambda: False)
+    assert resolve_train_precision("auto", "cpu") == "fp32" and resolve_train_precision("bf16", "cpu") == "bf16"
+    view = build_yolo_view(tiny_dataset, TINY, tmp_path / "v")
+    for precision, amp in (("fp32", False), ("bf16", "bf16")):
+        cfg = dataclasses.replace(TINY, train=dataclasses.replace(TINY.train, precision=precision))
+        assert ultralytics_train_args(cfg, view, tmp_path / "r")["amp"] == amp
+
+
+def test_run_folder_is_keyed_by_configuration_and_data(tmp_path):
+    from roadside.detect2d.dataset import build_yolo_view
+    from roadside.detect2d.train import default_run_dir
+
+    data = write_tiny_dataset(tmp_path / "ds", {"train": 2, "val": 1})
+    view = build_yolo_view(data, TINY, tmp_path / "v")
+    base = default_run_dir(TINY, view)
+    assert base.name.startswith("yolov5n-") and base == default_run_dir(TINY, view)
+    on_gpu = dataclasses.replace(TINY, train=dataclasses.replace(TINY.train, device="0", workers=8))
+    assert default_run_dir(on_gpu, view) == base  # where it runs does not change what is trained
+    longer = dataclasses.replace(TINY, train=dataclasses.replace(TINY.train, epochs=3))
+    assert default_run_dir(longer, view) != base
+    other_data = write_tiny_dataset(tmp_path / "ds2", {"train": 2, "val": 1}, seed=1)
+    assert default_run_dir(TINY, build_yolo_view(other_data, TINY, tmp_path / "v2")) != base
+
+
+@pytest.mark.slow
+def test_bf16_training_on_the_cpu_runs_convolutions_in_bf16_channels_last(tiny_dataset, tmp_path):
+    seen = []
+
+    def watch(trainer):
+        conv = trainer.model.model[0].conv
+
+        def hook(module, inputs, output):
+            if module.training:
+                seen.append((output.dtype, module.weight.is_contiguous(memory_format=torch.channels_last)))
+
+        conv.register_forward_hook(hook)
+
+    cfg = dataclasses.replace(TINY, train=dataclasses.replace(TINY.train, precision="bf16", epochs=1))
+    result = train(cfg, tiny_dataset, tmp_path / "run", view_dir=tmp_path / "view",
+                   callbacks={"on_pretrain_routine_end": watch})
+    assert seen and all(s == (torch.bfloat16, True) for s in seen)
+    model = load_weights(result.weights)  # checkpoints stay FP32 and load into a contiguous network
+    assert all(p.dtype == torch.float32 for p in model.net.parameters())
+    import ultralytics.engine.trainer as trainer_module
+    from ultralytics.utils.torch_utils import autocast
+
+    assert trainer_module.autocast is autocast  # the CPU BF16 route is undone after training
