@@ -2,9 +2,10 @@
 
     python benchmarks/bench_detect2d.py [--profile cpu] [--weights PATH] [--repeats 8] [--quick] [--compile]
 
-Uses the trained model of the profile (``build/detect2d/runs/<profile>-<model>/detector_best.pt``)
-when it exists, else an untrained network of the same architecture (the time of a forward pass
-does not depend on the weights; only NMS does a little, through the number of candidate boxes).
+Uses the trained model of the profile (``build/detect2d/runs/<model>-<key>/detector_best.pt``: the
+run folder of the profile's configuration on its dataset ``data/<profile>-<fingerprint>``) when it
+exists, else an untrained network of the same architecture (the time of a forward pass does not
+depend on the weights; only NMS does a little, through the number of candidate boxes).
 Images: the profile dataset's test frames when present, else synthetic 640x480 images.
 
 Each variant (backend, precision, image size, batch) is timed end to end (letterbox, network,
@@ -22,7 +23,6 @@ import argparse
 import json
 import os
 import platform
-import tempfile
 from dataclasses import replace
 
 import numpy as np
@@ -31,15 +31,14 @@ import torch
 from roadside.config import load_profile
 from roadside.detect2d.model import count_parameters, load_weights, untrained_model
 from roadside.detect2d.runtime import resolve_precision
-from roadside.detect2d.speed import Variant, standard_variants, time_variant
-from roadside.detect2d.train import default_run_dir
-from roadside.paths import dataset_dir
+from roadside.detect2d.speed import Variant, standard_variants, time_variants
+from roadside.detect2d.train import profile_run_dir
+from roadside.kitti.export import default_dataset_dir
 
 
-def _images(profile_name: str, cameras, width: int, height: int) -> tuple[list[np.ndarray], str]:
+def _images(root, cameras, width: int, height: int) -> tuple[list[np.ndarray], str]:
     from roadside.kitti.dataset import KittiDataset
 
-    root = dataset_dir(profile_name)
     if (root / "ImageSets" / "test.txt").is_file():
         ds = KittiDataset(root)
         frame = ds.frame_ids("test")[0]
@@ -69,7 +68,8 @@ def main() -> None:
 
     profile = load_profile(args.profile)
     cfg = profile.detect2d
-    weights = args.weights or default_run_dir(profile.name, cfg) / "detector_best.pt"
+    data = default_dataset_dir(profile)
+    weights = str(args.weights or (profile_run_dir(cfg, data) / "detector_best.pt" if data.is_dir() else ""))
     if os.path.isfile(weights):
         model, note = load_weights(weights), f"trained weights {weights}"
     else:
@@ -79,7 +79,7 @@ def main() -> None:
                 "(forward time does not depend on the weights)")
         weights = None
     cam = profile.rig.camera
-    images, source = _images(profile.name, cfg.cameras, cam.width_px, cam.height_px)
+    images, source = _images(data, cfg.cameras, cam.width_px, cam.height_px)
     threads = args.threads or cfg.infer.threads or os.cpu_count() or 1
     infer = replace(cfg.infer, threads=threads)
     precision = resolve_precision(infer.precision)
@@ -87,16 +87,8 @@ def main() -> None:
            Variant("profile-b4", infer.backend, precision, infer.imgsz, 4, compile=infer.compile)]
     variants = own if args.quick else own + [v for v in standard_variants(infer.imgsz)
                                              if args.compile or not v.compile]
-    results = {}
     load_before = round(os.getloadavg()[0], 2)
-    with tempfile.TemporaryDirectory(prefix="bench-detect2d-onnx-") as cache:
-        for v in variants:
-            t = time_variant(model, infer, v, images, repeats=args.repeats, onnx_cache=cache)
-            results[v.name] = t.as_dict()
-            print(f"{v.name:24s} input {t.input_shape[1]}x{t.input_shape[0]} batch {v.batch}: "
-                  f"{t.ms_per_call:7.1f} ms/call (min {t.ms_per_call_min:6.1f}) {t.ms_per_image:6.1f} ms/image "
-                  f"{t.fps_4cams:5.1f} frames/s of 4 cams  box err {t.box_error:.1e} score err {t.score_error:.1e}",
-                  flush=True)
+    results = time_variants(model, infer, variants, images, repeats=args.repeats, progress=True)
     b1, b4 = results["profile-b1"], results["profile-b4"]
     out = {
         "fps_per_image": b1["fps_per_image"], "fps_4cams": b4["fps_4cams"],

@@ -163,3 +163,23 @@ def standard_variants(imgsz: int = 640, smaller: int = 480) -> list[Variant]:
         Variant("bf16cl-compiled-rect-b4", "torch", "bf16", imgsz, 4, compile=True),
         Variant("bf16cl-rect-b4-1thread", "torch", "bf16", imgsz, 4, threads=1),
     ]
+
+
+def time_variants(model: LoadedModel, infer: InferConfig, variants: Sequence[Variant], images: Sequence[np.ndarray],
+                  repeats: int = 8, onnx_cache=None, progress: bool = False) -> dict[str, dict]:
+    """:func:`time_variant` of each variant, as ``{name: Timing.as_dict()}`` (what the benchmark and
+    notebook 03's speed figure show). ONNX exports go to ``onnx_cache`` (default a temporary folder,
+    removed afterwards)."""
+    import tempfile
+
+    out = {}
+    with tempfile.TemporaryDirectory(prefix="roadside-onnx-") as tmp:
+        for v in variants:
+            t = time_variant(model, infer, v, images, repeats=repeats, onnx_cache=onnx_cache or tmp)
+            out[v.name] = t.as_dict()
+            if progress:
+                print(f"{v.name:24s} input {t.input_shape[1]}x{t.input_shape[0]} batch {v.batch}: "
+                      f"{t.ms_per_call:7.1f} ms/call (min {t.ms_per_call_min:6.1f}) {t.ms_per_image:6.1f} ms/image "
+                      f"{t.fps_4cams:5.1f} frames/s of 4 cams  box err {t.box_error:.1e} score err {t.score_error:.1e}",
+                      flush=True)
+    return out
