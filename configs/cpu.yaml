@@ -6,25 +6,36 @@ dataset:
   val_scenarios: 2
   test_scenarios: 2
   record_every_steps: 20  # one frame per simulated second
-# Camera detector: YOLOv5n (the smallest v5) at the paper's image size, trained for the issue's budget of one
-# hour (time_hours: ultralytics fits the epochs and the lr schedule to it after timing the first epoch).
-# Measured here: ~0.63 s per 640 px training image for yolov5n on 2 cores, so 800 train frames x 4 cameras
-# take ~35 min per epoch. Inference in BF16 on AMX CPUs (precision auto), rectangular 640x480, 4 cameras a batch.
+# Camera detector: YOLOv5n (the smallest v5) trained from scratch for about an hour on this 2-core CPU.
+# What each setting gave here (1-epoch trials, notebook 03 and results/README.md have the numbers):
+# BF16 autocast + channels-last trains 2.6x faster than FP32 (0.26 against 0.66 s per 640 px image);
+# 512 px mosaic crops cost 0.11 s per image against 0.19 s at 640 and scored higher for the same
+# images; one optimiser step per batch of 8 (nominal_batch 8; YOLOv5's 64 accumulates 8 batches per
+# step) took val mAP50 after one epoch from 2 % to 36 %; SGD at the paper's lr 0.01 beat ultralytics'
+# auto (AdamW); mosaic off halved it. A fixed number of epochs, not a wall-clock budget, so the run is
+# the same on a busier or faster machine (8 epochs of 3,200 images took ~50 min here).
 detect2d:
   model: yolov5n
   train:
-    imgsz: 640
-    epochs: 30
-    time_hours: 1.0
-    batch: 16
-    warmup_epochs: 0.5
+    imgsz: 512
+    epochs: 8
+    batch: 8
+    nominal_batch: 8
+    warmup_epochs: 0.3
     close_mosaic: 1
+    cache: true
+    precision: auto         # bf16 on this AMX CPU
+    val_frame_step: 4       # validate on every 4th val frame (200 of 800 images) after each epoch
     patience: 30
     workers: 0
     device: cpu
   infer:
-    imgsz: 640
+    imgsz: 512              # rectangular 512x384, as trained
     precision: auto
+  compare:                  # Table 3: each model 5 epochs of every 4th training frame (4,000 images)
+    models: [yolov5n, yolov5s, yolov8n, yolo11n]
+    epochs: 5
+    frame_step: 4
 fusion:                   # the paper keeps unmatched detections above a threshold it does not state
   lidar_threshold: 0.5
   camera_threshold: 0.5

@@ -9,19 +9,26 @@ dataset:
   test_scenarios: 1
   warmup_s: 40
   record_every_steps: 20
-# Camera detector: a few epochs of YOLOv5n at 320 px, only to run every step of the path.
+# Camera detector: one epoch of YOLOv5n at 320 px on every other training frame, only to run every
+# step of the path (notebook 03 in seconds); Table 3 with three small models at the same budget.
 detect2d:
   model: yolov5n
   train:
     imgsz: 320
-    epochs: 3
+    epochs: 1
     batch: 8
-    warmup_epochs: 1
-    close_mosaic: 1
+    nominal_batch: 8
+    warmup_epochs: 0
+    close_mosaic: 0
+    frame_step: 2
     workers: 0
     device: cpu
   infer:
     imgsz: 320
+  compare:                # same budget as above: the yolov5n row is the run above
+    models: [yolov5n, yolov5s, yolov8n]
+    epochs: 1
+    frame_step: 2
 fusion:
   gain:
     sweep_thresholds: [0.3, 0.5, 0.7]   # a 3 x 3 sweep keeps the smoke notebooks fast

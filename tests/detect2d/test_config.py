@@ -83,6 +83,8 @@ def test_table3_variants_share_everything_but_model_and_budget():
     variants = [cfg.variant(m) for m in cfg.compare.models]
     assert [v.model for v in variants] == list(cfg.compare.models)
     for v in variants:
-        assert (v.train.epochs, v.train.time_hours) == (cfg.compare.epochs, cfg.compare.time_hours)
-        assert dataclasses.replace(v.train, epochs=cfg.train.epochs, time_hours=cfg.train.time_hours) == cfg.train
+        c = cfg.compare
+        assert (v.train.epochs, v.train.time_hours, v.train.frame_step) == (c.epochs, c.time_hours, c.frame_step)
+        assert dataclasses.replace(v.train, epochs=cfg.train.epochs, time_hours=cfg.train.time_hours,
+                                   frame_step=cfg.train.frame_step) == cfg.train
         assert v.infer == cfg.infer and v.cameras == cfg.cameras
