@@ -104,8 +104,30 @@ def _check_writable(out_dir: Path) -> None:
         raise ExportError(f"{out_dir}: cannot write the dataset there ({err.strerror or err})") from None
 
 
+#: The profile sections a dataset's bytes depend on (detectors, evaluation and fusion settings do not).
+DATA_SECTIONS = ("rig", "traffic", "dataset", "labels")
+
+
 def _run_record(profile: Profile, seed: int, frames: int) -> dict:
     return {"dataset_version": DATASET_VERSION, "profile": to_dict(profile), "seed": seed, "frames": frames}
+
+
+def same_data(stored: dict, record: dict) -> bool:
+    """Whether two run records describe the same data: version, seed, frames and the profile's
+    :data:`DATA_SECTIONS` agree (a change of the detector, evaluation or fusion sections of a profile
+    must not re-simulate, nor make the folder look like another dataset).
+
+    >>> a = {"dataset_version": 2, "seed": 0, "frames": 4, "profile": {"rig": 1, "traffic": 2, "dataset": 3,
+    ...      "labels": 4, "detect2d": {"epochs": 3}}}
+    >>> same_data(a, {**a, "profile": {**a["profile"], "detect2d": {"epochs": 9}, "fusion": {}}})
+    True
+    >>> same_data(a, {**a, "profile": {**a["profile"], "rig": 5}}), same_data(a, {**a, "seed": 1})
+    (False, False)
+    """
+    if any(stored.get(k) != record.get(k) for k in ("dataset_version", "seed", "frames")):
+        return False
+    sp, rp = stored.get("profile") or {}, record.get("profile") or {}
+    return all(sp.get(k) == rp.get(k) for k in DATA_SECTIONS)
 
 
 def _claim(out_dir: Path, record: dict) -> None:
@@ -113,7 +135,7 @@ def _claim(out_dir: Path, record: dict) -> None:
     path = out_dir / ".run.json"
     if path.is_file():
         previous = json.loads(path.read_text())
-        if previous != record:
+        if not same_data(previous, record):
             raise ExportError(
                 f"{out_dir} holds a dataset of another configuration (seed {previous.get('seed')}, "
                 f"{previous.get('frames')} frames, profile {previous.get('profile', {}).get('name')}): "
@@ -329,8 +351,7 @@ def ensure_dataset(profile: Profile, out_dir: str | Path | None = None, workers:
     manifest = out_dir / "manifest.json"
     if manifest.is_file():
         record = _run_record(profile, profile.dataset.seed, profile.dataset.frames)
-        stored = json.loads(manifest.read_text())
-        if all(stored.get(k) == v for k, v in record.items()):
+        if same_data(json.loads(manifest.read_text()), record):
             return out_dir
     simulate(profile, out_dir, profile.dataset.frames, profile.dataset.seed, workers=workers)
     return out_dir
