@@ -45,8 +45,9 @@ def _evaluate(args: argparse.Namespace) -> int:
             changes["per_type"] = True
         config = dataclasses.replace(config, **changes)
         ev = evaluate_dataset(args.gt, args.pred, args.split, args.kind, args.camera, config=config,
-                              missing="empty" if args.missing_as_empty else "error", progress=True)
-    except (KittiFormatError, ConfigError) as err:
+                              missing="empty" if args.missing_as_empty else "error", progress=True,
+                              xy_range=args.xy_range)
+    except (KittiFormatError, ConfigError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     print(format_table(ev))
@@ -213,6 +214,9 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--per-type", action="store_true", help="score Car/Van/Truck/Bus separately")
     ev.add_argument("--missing-as-empty", action="store_true",
                     help="score a frame without a prediction file as no detections (default: error)")
+    ev.add_argument("--xy-range", type=float, nargs=4, metavar=("XMIN", "YMIN", "XMAX", "YMAX"),
+                    help="bev/3d: score only inside this region (metres, lidar frame), e.g. a detector's "
+                         "point-cloud range; ground truth and detections outside are ignored")
     ev.set_defaults(func=_evaluate)
 
     t2 = sub.add_parser("train2d", help="train the camera detector (YOLOv5, ultralytics) on a KITTI dataset; resumes")

@@ -14,6 +14,11 @@ LiDAR points on the object (``num_points``, from ``meta``) give a *recall* break
 counted objects in each points bin found at the operating threshold (``overall`` band). There is
 no AP per points bin: a false positive has no point count to put it in a bin.
 
+Region (``xy_range``, BEV / 3D): a detector is scored over its own field, as KITTI and OpenPCDet
+score inside the detector's range. Ground truth and detections whose box centre lies outside
+``(x_min, y_min, x_max, y_max)`` (lidar frame, e.g. a PointPillars variant's point-cloud range)
+are ignored on every level, neither counted nor missed nor false; ``None`` scores everything.
+
 Classes (:mod:`roadside.evaluate.classes`): the paper's single class ``vehicle`` by default,
 Car / Van / Truck / Bus with ``EvalConfig.per_type``; with several classes the headline numbers
 are means over the classes that have ground truth (mAP).
@@ -50,11 +55,13 @@ from roadside.evaluate.kitti_ap import (
     MatchTable,
     PRCurve,
     band_outside,
+    check_xy_range,
     detection_flags,
     ignore_flags,
     kitti_curve,
     kitti_det_outside,
     kitti_gt_outside,
+    region_outside,
 )
 from roadside.evaluate.matching import frame_pairs
 from roadside.geometry import LIDAR_TO_REFERENCE_ROTATION
@@ -442,6 +449,7 @@ def evaluate(
     num_points: Sequence[np.ndarray] | None = None,
     config: EvalConfig = EvalConfig(),
     classes: Sequence[ClassSpec] | None = None,
+    xy_range: Sequence[float] | None = None,
 ) -> Evaluation:
     """Score predictions against ground truth, frame by frame, with the KITTI protocol.
 
@@ -458,9 +466,11 @@ def evaluate(
             recall by points on the object.
         config: IoU thresholds, bands, operating threshold, classes.
         classes: override the evaluated classes (default from ``config.per_type``).
+        xy_range: ``(x_min, y_min, x_max, y_max)`` metres, lidar frame (BEV / 3D only): ground
+            truth and detections whose centre lies outside are ignored; ``None``: everything counts.
 
     Returns:
-        :class:`Evaluation`.
+        :class:`Evaluation` (``source["xy_range"]`` names the region, null for none).
 
     >>> from roadside.kitti.labels import KittiLabels
     >>> boxes = np.array([[10.0 + 2 * i, 0.5 * i, -2.4, 4.5, 1.9, 1.5, 0.1 * i] for i in range(60)])
@@ -485,6 +495,9 @@ def evaluate(
         for i, (n, g) in enumerate(zip(num_points, gt)):
             if len(n) != len(g):
                 raise ValueError(f"num_points[{i}] has {len(n)} entries for {len(g)} ground-truth rows")
+    xy_range = check_xy_range(xy_range)
+    if xy_range is not None and kind == "2d":
+        raise ValueError("xy_range needs kind 'bev' or '3d' (2D detections have no position on the road)")
     specs = tuple(classes) if classes is not None else evaluated_classes(config.per_type)
     nf = len(gt)
     need_boxes = kind != "2d" or difficulty == "distance"
@@ -504,6 +517,9 @@ def evaluate(
     table = MatchTable(pair_gt=pairs[0], pair_det=pairs[1], pair_overlap=pairs[2], gt_rank=gobj.rank,
                        det_score=dobj.labels.score, det_dontcare=det_dontcare)
     levels = _levels(difficulty, config, gobj, dobj)
+    if xy_range is not None:
+        g_off, d_off = region_outside(gobj.boxes[:, :2], xy_range), region_outside(dobj.boxes[:, :2], xy_range)
+        levels = [(name, g_out | g_off, d_out | d_off) for name, g_out, d_out in levels]
     zero_points = np.zeros(len(gobj.labels), dtype=bool)
     if kind != "2d" and gobj.num_points is not None and config.ignore_zero_points:
         zero_points = gobj.num_points == 0
@@ -528,7 +544,8 @@ def evaluate(
     return Evaluation(kind=kind, difficulty=difficulty, levels=tuple(n for n, _, _ in levels), num_frames=nf,
                       operating_threshold=float(config.operating_threshold),
                       iou_thresholds=tuple(float(t) for t in config.iou_thresholds),
-                      classes=tuple(s.name for s in specs), results=tuple(results), coco=tuple(coco))
+                      classes=tuple(s.name for s in specs), results=tuple(results), coco=tuple(coco),
+                      source={"xy_range": None if xy_range is None else list(xy_range)})
 
 
 # --------------------------------------------------------------------------- datasets
@@ -574,6 +591,7 @@ def evaluate_dataset(
     config: EvalConfig = EvalConfig(),
     missing: Literal["error", "empty"] = "error",
     progress: bool = False,
+    xy_range: Sequence[float] | None = None,
 ) -> Evaluation:
     """Score a prediction folder against a simulated KITTI dataset.
 
@@ -587,9 +605,10 @@ def evaluate_dataset(
         config: scoring settings (the profile's ``evaluate`` section).
         missing: ``"error"`` (default) or ``"empty"`` for a frame without a prediction file.
         progress: show a tqdm bar while reading.
+        xy_range: score only inside ``(x_min, y_min, x_max, y_max)`` (see :func:`evaluate`).
 
     Returns:
-        :class:`Evaluation` whose ``source`` names the folders, split and label folder.
+        :class:`Evaluation` whose ``source`` names the folders, split, label folder and region.
     """
     from tqdm import tqdm
 
@@ -599,6 +618,9 @@ def evaluate_dataset(
         raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
     if kind == "2d" and camera is None:
         raise ValueError("kind '2d' needs a camera (label_velo has no image boxes)")
+    xy_range = check_xy_range(xy_range)
+    if xy_range is not None and kind == "2d":
+        raise ValueError("xy_range needs kind 'bev' or '3d' (2D detections have no position on the road)")
     ds = KittiDataset(gt_root)
     ids = ds.frame_ids(split)
     if not ids:
@@ -627,6 +649,8 @@ def evaluate_dataset(
                                              f"{len(labels)} rows")
             points.append(n)
     result = evaluate(gt, pred, kind, difficulty="distance" if camera is None else "kitti",
-                      tr_velo_to_cam=trs if lidar else None, num_points=points if lidar else None, config=config)
-    source = {"gt": str(gt_root), "pred": str(pred_root), "split": split, "camera": camera, "labels": folder}
+                      tr_velo_to_cam=trs if lidar else None, num_points=points if lidar else None, config=config,
+                      xy_range=xy_range)
+    source = {"gt": str(gt_root), "pred": str(pred_root), "split": split, "camera": camera, "labels": folder,
+              **result.source}
     return Evaluation(**{**{f.name: getattr(result, f.name) for f in fields(Evaluation)}, "source": source})

@@ -39,6 +39,10 @@ maximum) is ignored (1); a detection lower than the minimum height is ignored (1
 Difficulty for LiDAR labels (``label_velo``: 360 degrees, no 2D box) is a distance band
 ``[min_m, max_m)`` of the horizontal distance of the box centre from the LiDAR: ground truth
 and detections outside the band are ignored (1), the band analogue of KITTI's height rule.
+
+A detector's region (``xy_range``, e.g. its point-cloud range) works the same way on every level:
+ground truth and detections whose box centre lies outside the region are ignored (1), as the
+KITTI and OpenPCDet protocols score a detector only inside its field of view.
 """
 
 from __future__ import annotations
@@ -112,6 +116,37 @@ def band_outside(distance_m: np.ndarray, min_m: float, max_m: float) -> np.ndarr
     """Objects whose distance is outside ``[min_m, max_m)``: ``(N,)`` metres -> ``(N,)`` bool."""
     d = np.asarray(distance_m)
     return (d < min_m) | (d >= max_m)
+
+
+def region_outside(centres_xy: np.ndarray, xy_range) -> np.ndarray:
+    """Objects whose centre is outside the region ``xy_range = (x_min, y_min, x_max, y_max)``
+    (metres, lidar frame, half-open ``[min, max)`` as a detector's point-cloud range):
+    ``(N, >=2)`` centres -> ``(N,)`` bool. ``None``: no region, nothing outside.
+
+    >>> region_outside(np.array([[0.0, 0.0], [51.2, 0.0], [-51.2, -51.2], [10.0, -60.0]]),
+    ...                (-51.2, -51.2, 51.2, 51.2)).tolist()
+    [False, True, False, True]
+    """
+    c = np.asarray(centres_xy, dtype=np.float64)
+    c = c.reshape(-1, c.shape[-1]) if c.size else np.zeros((0, 2))
+    if xy_range is None:
+        return np.zeros(c.shape[0], dtype=bool)
+    x0, y0, x1, y1 = (float(v) for v in xy_range)
+    return ~((c[:, 0] >= x0) & (c[:, 0] < x1) & (c[:, 1] >= y0) & (c[:, 1] < y1))
+
+
+def check_xy_range(xy_range) -> tuple[float, float, float, float] | None:
+    """``xy_range`` as four floats ``(x_min, y_min, x_max, y_max)`` with min < max, or None.
+
+    >>> check_xy_range([0, -39.68, 69.12, 39.68])
+    (0.0, -39.68, 69.12, 39.68)
+    """
+    if xy_range is None:
+        return None
+    values = tuple(float(v) for v in xy_range)
+    if len(values) != 4 or not all(np.isfinite(values)) or not (values[0] < values[2] and values[1] < values[3]):
+        raise ValueError(f"xy_range must be (x_min, y_min, x_max, y_max) with min < max, got {xy_range!r}")
+    return values
 
 
 # --------------------------------------------------------------------------- thresholds and AP

@@ -20,6 +20,9 @@ def format_table(ev: Evaluation) -> str:
     IoU threshold, ground-truth counts, COCO AP for 2D, recall by LiDAR points on the object."""
     src = ev.source
     where = "  ".join(f"{k} {src[k]}" for k in ("labels", "split") if src.get(k) is not None)
+    if src.get("xy_range") is not None:
+        x0, y0, x1, y1 = src["xy_range"]
+        where += f"  region x [{x0:g}, {x1:g}) y [{y0:g}, {y1:g}) m"
     lines = [f"{ev.kind.upper()}  {where}  {ev.num_frames} frames  class {', '.join(ev.classes)}  "
              f"(difficulty: {ev.difficulty}; operating point: score >= {ev.operating_threshold:g})"]
     width = max(9, *(len(lv) + 2 for lv in ev.levels))
