@@ -28,9 +28,13 @@ detect2d:
 fusion:                   # the paper keeps unmatched detections above a threshold it does not state
   lidar_threshold: 0.5
   camera_threshold: 0.5
-# PointPillars: both variants (paper, roadside360) train under this one budget. roadside360 costs
-# 0.38 s per frame and pass (batch 4, bf16 autocast, 2 shared cores; bench_pointpillars --train-steps):
-# 12 epochs x 800 train frames is about an hour. The paper variant has twice the cells: about two.
+# PointPillars: both variants train under one budget, timed: make reproduce must stay within 3 hours
+# with YOLO's hour and the simulation, so roadside360 gets 50 minutes and the paper variant (twice the
+# cells per sweep, so about 4x fewer steps) 25. train() times a few steps first and plans the steps that
+# fit (epochs is the cap); the one-cycle schedule spans exactly those steps.
 pillars:
   train:
-    epochs: 12
+    epochs: 40
+    minutes:
+      roadside360: 50
+      paper: 25

@@ -123,30 +123,30 @@ def _fuse(args: argparse.Namespace) -> int:
     return 0
 
 
-def _pillars_run_dir(profile: str, variant: str):
+def _baseline_dir(profile: str):
     from roadside.paths import BUILD_DIR
 
-    return BUILD_DIR / "pillars" / f"{Path(profile).stem}-{variant}"
+    return BUILD_DIR / "baseline3d" / Path(profile).stem
 
 
 def _train3d(args: argparse.Namespace) -> int:
     import torch
 
     from roadside.config import load_profile
-    from roadside.paths import dataset_dir
-    from roadside.pillars.train import train
+    from roadside.kitti.export import default_dataset_dir
+    from roadside.pillars.train import default_run_dir, train
 
     profile = load_profile(args.profile)
     if args.threads:
         torch.set_num_threads(args.threads)
-    data = Path(args.data) if args.data else dataset_dir(profile.name)
-    run = Path(args.run) if args.run else _pillars_run_dir(args.profile, args.variant)
+    data = Path(args.data) if args.data else default_dataset_dir(profile)
+    run = Path(args.run) if args.run else default_run_dir(profile, args.variant, data)
     result = train(profile, args.variant, data, run, device=args.device, progress=not args.no_progress,
                    stop_after_epochs=args.stop_after_epochs)
     last = result.history[-1] if result.history else {}
-    print(f"train3d {args.variant} under {profile.name}: {result.epochs_done}/{result.epochs} epochs, "
-          f"{result.train_frames} frames, {result.train_minutes:.1f} min, loss {last.get('loss', float('nan')):.4f}"
-          f" -> {result.model_path}")
+    print(f"train3d {args.variant} under {profile.name}: {result.epochs_done}/{result.epochs} epochs "
+          f"({result.steps_done}/{result.total_steps} steps), {result.train_frames} frames, "
+          f"{result.train_minutes:.1f} min, loss {last.get('loss', float('nan')):.4f} -> {result.model_path}")
     return 0
 
 
@@ -161,18 +161,20 @@ def _predict3d(args: argparse.Namespace) -> int:
     if args.threads:
         torch.set_num_threads(args.threads)
     profile = load_profile(args.profile)
+    data = Path(args.data)
     if args.baseline:
         from roadside.baseline3d import Baseline3dConfig, detect
 
         detector = functools.partial(detect, config=Baseline3dConfig(road_z=-profile.rig.height_m))
-        out = Path(args.out) if args.out else _pillars_run_dir(args.profile, "baseline3d") / f"pred_{args.split}"
+        out = Path(args.out) if args.out else _baseline_dir(args.profile) / f"pred_{args.split}"
     else:
         from roadside.pillars.predict import PillarsDetector
+        from roadside.pillars.train import default_run_dir
 
-        model = Path(args.model)
+        model = Path(args.model) if args.model else default_run_dir(profile, args.variant, data) / "model.pt"
         detector = PillarsDetector.from_checkpoint(model, profile.pillars.infer, device=args.device)
         out = Path(args.out) if args.out else model.parent / f"pred_{args.split}"
-    files = predict_split(detector, args.data, args.split, out, progress=not args.no_progress, resume=args.resume)
+    files = predict_split(detector, data, args.split, out, progress=not args.no_progress, resume=args.resume)
     print(f"predict3d: {len(files)} prediction files (16 columns) -> {out / 'label_velo'}")
     return 0
 
@@ -257,8 +259,9 @@ def build_parser() -> argparse.ArgumentParser:
     t3 = sub.add_parser("train3d", help="train PointPillars (a variant under a profile's budget), resumable")
     t3.add_argument("--profile", default="cpu", help="profile name (configs/NAME.yaml) or YAML path: the budget")
     t3.add_argument("--variant", default="roadside360", choices=VARIANTS, help="range, pillars and anchors")
-    t3.add_argument("--data", help="dataset folder (default: data/<profile>)")
-    t3.add_argument("--run", help="run folder (default: build/pillars/<profile>-<variant>); resumed if present")
+    t3.add_argument("--data", help="dataset folder (default: the profile's, data/<profile>-<key>)")
+    t3.add_argument("--run", help="run folder (default: build/pillars/<variant>-<key of budget and data>); "
+                                  "resumed if present")
     t3.add_argument("--device", default="cpu", help="torch device, e.g. cpu or cuda")
     t3.add_argument("--threads", type=int, default=0,
                     help="torch CPU threads (default: torch's choice; 1 is faster when other jobs share the cores)")
@@ -269,6 +272,8 @@ def build_parser() -> argparse.ArgumentParser:
     p3 = sub.add_parser("predict3d", help="write 3D KITTI prediction files for a split (PointPillars or the baseline)")
     which = p3.add_mutually_exclusive_group(required=True)
     which.add_argument("--model", help="model.pt of a train3d run")
+    which.add_argument("--variant", choices=VARIANTS,
+                       help="the model of train3d's default run of this variant under --profile on --data")
     which.add_argument("--baseline", action="store_true", help="the classical detector (roadside.baseline3d)")
     p3.add_argument("--data", required=True, help="dataset folder")
     p3.add_argument("--split", default="test", choices=("train", "val", "test"))

@@ -250,17 +250,41 @@ class LossConfig:
 
 
 @dataclass(frozen=True)
+class VariantMinutes:
+    """A wall-clock training budget per variant, in minutes; ``None`` trains the whole ``epochs``.
+
+    With a time budget, :func:`roadside.pillars.train.train` times a few training steps on a
+    throw-away copy of the model before it starts (data loading included), plans as many steps as fit
+    (never more than ``epochs`` epochs), and lays the one-cycle schedule over exactly those steps; the
+    plan is saved with the run, so a resumed run keeps it and the same plan gives the same weights.
+    """
+
+    paper: float | None = None
+    roadside360: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in VARIANTS:
+            value = getattr(self, name)
+            _check(value is None or 0 < value <= 10_000, f"minutes.{name}", f"must be in (0, 10000] or null, got {value}")
+
+
+@dataclass(frozen=True)
 class TrainConfig:
     """The training budget and optimiser (defaults: Table 5's lr 0.003, batch 4, 80 epochs).
 
     AdamW with weight decay and a one-cycle schedule (peak ``lr`` after ``pct_start`` of the steps),
-    as OpenPCDet trains PointPillars. ``max_train_frames`` (None = the whole train split) takes an
+    as OpenPCDet trains PointPillars. The budget is ``epochs`` passes over the training frames, or,
+    for a variant with a time budget in ``minutes``, as many steps as fit in it (at most ``epochs``
+    epochs; see :class:`VariantMinutes`). ``max_train_frames`` (None = the whole train split) takes an
     evenly spaced subset of the split, so a small budget still sees every scenario. Boxes with fewer
     than ``min_points_per_box`` LiDAR returns (``meta/ID.json``) are not trained on. ``bf16`` runs
     forward and backward under bf16 autocast (AMX on this CPU; on a GPU, bf16 where supported).
+    ``threads`` sets torch's CPU threads for the run (0: torch's default); like ``num_workers`` it
+    changes how fast, not what is trained, and is not part of a run's identity.
     """
 
     epochs: int = 80
+    minutes: VariantMinutes = field(default_factory=VariantMinutes)
     batch_size: int = 4
     lr: float = 0.003
     weight_decay: float = 0.01
@@ -271,6 +295,7 @@ class TrainConfig:
     min_points_per_box: int = 1
     seed: int = 0
     num_workers: int = 0
+    threads: int = 0
     bf16: bool = True
     augment: AugmentConfig = field(default_factory=AugmentConfig)
     loss: LossConfig = field(default_factory=LossConfig)
@@ -287,6 +312,11 @@ class TrainConfig:
                "must be >= 1 or null (all frames)")
         _check(self.min_points_per_box >= 0, "min_points_per_box", "must be >= 0")
         _check(self.num_workers >= 0, "num_workers", "must be >= 0")
+        _check(self.threads >= 0, "threads", "must be >= 0 (0: torch's default)")
+
+    def minutes_for(self, variant_name: str) -> float | None:
+        """The time budget of variant ``variant_name`` (minutes), None for an epoch budget."""
+        return getattr(self.minutes, variant_name)
 
 
 @dataclass(frozen=True)

@@ -63,3 +63,21 @@ def test_unknown_variant_and_round_trip():
     v = dataclasses.replace(cfg.roadside360, max_points_per_pillar=20)
     back = variant_from_dict("roadside360", to_dict(v))
     assert back == v and isinstance(back, Roadside360Variant)
+
+
+def test_time_budgets_per_variant():
+    cpu = load_profile("cpu").pillars.train
+    assert cpu.minutes_for("roadside360") is not None and cpu.minutes_for("paper") is not None
+    assert cpu.minutes_for("paper") < cpu.minutes_for("roadside360")  # make reproduce fits in 3 hours
+    paper = load_profile("paper").pillars.train
+    assert paper.minutes_for("paper") is None and paper.epochs == 80  # Table 5: epochs, not minutes
+
+
+def test_bad_minutes_name_the_key(tmp_path):
+    f = tmp_path / "bad.yaml"
+    f.write_text("pillars:\n  train:\n    minutes: {roadside360: -5}\n")
+    with pytest.raises(ConfigError, match=r"minutes\.roadside360: must be in"):
+        load_profile(f)
+    f.write_text("pillars:\n  train:\n    minutes: {kitti: 5}\n")
+    with pytest.raises(ConfigError, match=r"pillars\.train\.minutes\.kitti: unknown key"):
+        load_profile(f)

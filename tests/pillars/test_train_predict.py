@@ -106,3 +106,82 @@ def test_a_failing_compile_falls_back_to_eager(synthetic_kitti, tmp_path, monkey
     pts = KittiDataset(synthetic_kitti).points("000001")
     a, b = eager.network(det.pillars(pts)), det.network(det.pillars(pts))
     assert all(torch.equal(x, y) for x, y in zip(a, b))
+
+
+def test_a_time_budget_plans_the_steps_that_fit_and_a_resume_keeps_the_plan(synthetic_kitti, tmp_path, monkeypatch):
+    import dataclasses
+
+    import roadside.pillars.train as train_mod
+    from roadside.pillars.config import VariantMinutes
+
+    base = small_profile(epochs=5, batch_size=1)  # 4 frames: 4 steps an epoch, 20 at most
+    budget = dataclasses.replace(base.pillars.train, minutes=VariantMinutes(roadside360=0.05))  # 3 s
+    profile = dataclasses.replace(base, pillars=dataclasses.replace(base.pillars, train=budget))
+    probes = []
+
+    def probe(model, frames, budget, dev):
+        probes.append(model)
+        return 0.5  # seconds per step: (3 s - probe time) / 0.5 s -> 5 steps (the probe takes ~0 s here)
+
+    monkeypatch.setattr(train_mod, "probe_seconds_per_step", probe)
+    first = train(profile, "roadside360", synthetic_kitti, tmp_path / "run", progress=False, stop_after_epochs=1)
+    assert len(probes) == 1 and first.total_steps == 5 and first.epochs == 2 and first.steps_done == 4
+    assert not first.finished
+    monkeypatch.setattr(train_mod, "probe_seconds_per_step", lambda *a: 0.01)  # a faster machine now
+    done = train(profile, "roadside360", synthetic_kitti, tmp_path / "run", progress=False)
+    assert done.finished and done.total_steps == 5 and [h["steps"] for h in done.history] == [4, 1]
+    assert done.history[1]["frames"] == 1  # the last epoch is cut to the plan
+    saved = load_torch(tmp_path / "run/checkpoint.pt")
+    assert saved["plan"]["total_steps"] == 5 and saved["plan"]["probe_s_per_step"] == 0.5
+    assert saved["scheduler"]["last_epoch"] == 5  # the one-cycle schedule ran over exactly the plan
+
+
+def test_a_time_budget_without_a_probe_stub_times_real_steps(synthetic_kitti, tmp_path):
+    import dataclasses
+
+    from roadside.pillars.config import VariantMinutes
+
+    base = small_profile(epochs=3, batch_size=2)
+    budget = dataclasses.replace(base.pillars.train, minutes=VariantMinutes(roadside360=10.0))
+    profile = dataclasses.replace(base, pillars=dataclasses.replace(base.pillars, train=budget))
+    res = train(profile, "roadside360", synthetic_kitti, tmp_path / "run", progress=False)
+    plan = load_torch(tmp_path / "run/checkpoint.pt")["plan"]
+    assert plan["probe_s_per_step"] > 0 and plan["probe_seconds"] > 0
+    assert res.total_steps == 6 and res.finished  # 10 minutes hold the whole cap of 3 epochs x 2 steps
+    assert res.train_minutes * 60 >= plan["probe_seconds"]  # the probe is part of the time spent
+
+
+def test_ensure_trained_returns_a_finished_run_at_once_and_keys_folders_by_config_and_data(
+        synthetic_kitti, near_kitti, tmp_path, monkeypatch):
+    import dataclasses
+
+    import roadside.pillars.train as train_mod
+    from roadside.pillars.config import VariantMinutes
+    from roadside.pillars.train import default_run_dir, ensure_trained
+
+    profile = small_profile(epochs=1)
+    run = ensure_trained(profile, "roadside360", synthetic_kitti, tmp_path / "run", progress=False)
+    assert run.finished
+
+    def no_step(*args, **kwargs):
+        raise AssertionError("a finished run trained again")
+
+    monkeypatch.setattr(train_mod, "_step", no_step)
+    again = ensure_trained(profile, "roadside360", synthetic_kitti, tmp_path / "run", progress=False)
+    assert again.finished and again.history == run.history
+    key = default_run_dir(profile, "roadside360", synthetic_kitti)
+    assert key.parent.name == "pillars" and key.name.startswith("roadside360-")
+    renamed = dataclasses.replace(profile, name="other")  # the profile's name is no part of the key
+    assert default_run_dir(renamed, "roadside360", synthetic_kitti) == key
+    assert default_run_dir(profile, "roadside360", near_kitti) != key  # other data
+    assert default_run_dir(small_profile(epochs=2), "roadside360", synthetic_kitti) != key  # other budget
+    faster = dataclasses.replace(profile, pillars=dataclasses.replace(
+        profile.pillars, train=dataclasses.replace(profile.pillars.train, threads=1, num_workers=1)))
+    assert default_run_dir(faster, "roadside360", synthetic_kitti) == key  # how fast is not what
+    other_variant_minutes = dataclasses.replace(profile, pillars=dataclasses.replace(
+        profile.pillars, train=dataclasses.replace(profile.pillars.train, minutes=VariantMinutes(paper=5.0))))
+    assert default_run_dir(other_variant_minutes, "roadside360", synthetic_kitti) == key
+    assert default_run_dir(other_variant_minutes, "paper", synthetic_kitti) != default_run_dir(
+        profile, "paper", synthetic_kitti)
+    with pytest.raises(FileNotFoundError, match="no dataset manifest"):
+        default_run_dir(profile, "roadside360", tmp_path)
