@@ -7,7 +7,8 @@
   Eq. (8) rows (``[x, y, l, w, c, s]`` per box, as ``roadside.detect2d`` does) is adapted with
   :func:`eq8_detector`;
 * a 3D detector (:class:`Detector3D`): the ``(P, 4)`` sweep -> an object with ``boxes`` ``(N, 7)``
-  (lidar frame), ``scores`` ``(N,)`` and ``types`` ``(N,)`` (``roadside.pillars``' ``Detections3D`` is one).
+  (lidar frame), ``scores`` ``(N,)`` and ``types`` ``(N,)`` (``roadside.detections3d.Detections3D``, which
+  every LiDAR detector returns, PointPillars and the classical baseline, is one).
 
 Each :meth:`OnlineTwin.update` times its stages (``detect2d``, ``detect3d``, ``fusion``, and
 ``total``, milliseconds, ``time.perf_counter``); :meth:`OnlineTwin.stage_ms` gives their medians.

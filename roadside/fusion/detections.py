@@ -7,8 +7,9 @@ The fusion never calls a detector: it takes detections as arrays, from a live de
 * ``PRED/label_K/ID.txt``: camera K's detections, the 2D box and the score (the 3D columns may be
   KITTI's "not estimated" markers; only ``type``, ``bbox`` and ``score`` are read).
 
-:class:`LidarDetections` has the fields of the PointPillars detector's ``Detections3D``
-(``boxes``, ``scores``, ``types``), so either can be passed wherever the fusion wants LiDAR detections.
+:class:`LidarDetections` has the fields of ``roadside.detections3d.Detections3D`` (``boxes``, ``scores``,
+``types``), what every LiDAR detector returns (PointPillars and the classical baseline), so either can be
+passed wherever the fusion wants LiDAR detections.
 """
 
 from __future__ import annotations
