@@ -31,3 +31,4 @@ pillars:
     epochs: 2
     batch_size: 2
     max_train_frames: 8
+    threads: 1            # two threads beside another job wait on each other (11 s a step instead of 0.7)

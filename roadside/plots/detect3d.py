@@ -1,0 +1,119 @@
+"""Plots of the LiDAR detectors (notebook 04): training curves, AP by distance band, speed, detections from above."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from roadside.plots.bev import draw_boxes_bev, plot_bev
+
+BAND_ORDER = ("0-30", "30-50", "50-100", "overall")
+
+
+def plot_training_curves(histories: dict):
+    """Loss parts and learning rate per epoch, one line style per run (``histories``: name -> loss rows
+    of ``TrainResult.history``). Returns the figure."""
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4))
+    for i, (name, rows) in enumerate(histories.items()):
+        color = f"C{i}"
+        ep = [r["epoch"] for r in rows]
+        axes[0].plot(ep, [r["loss"] for r in rows], "-o", color=color, ms=3, label=f"{name}: total")
+        axes[1].plot(ep, [r["cls_loss"] for r in rows], "-", color=color, label=f"{name}: focal (cls)")
+        axes[1].plot(ep, [r["box_loss"] for r in rows], "--", color=color, label=f"{name}: smooth-L1 (box)")
+        axes[1].plot(ep, [r["dir_loss"] for r in rows], ":", color=color, label=f"{name}: direction")
+        axes[2].plot(ep, [r["lr"] for r in rows], "-o", color=color, ms=3, label=name)
+    axes[0].set_title("training loss per frame")
+    axes[1].set_title("loss parts (unweighted)")
+    axes[2].set_title("learning rate at the end of each epoch (one-cycle)")
+    for ax in axes:
+        ax.set_xlabel("epoch")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    axes[0].set_yscale("log")
+    axes[1].set_yscale("log")
+    fig.tight_layout()
+    return fig
+
+
+def plot_ap_by_band(entries: dict, metric: str = "ap3d_r40_iou07"):
+    """Grouped bars of ``metric`` per distance band for each detector (``entries``: name -> figures of
+    ``roadside.results3d``): in coverage (solid) and over the whole 100 m (hatched). Returns the figure."""
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(11, 4.2))
+    n = len(entries)
+    width = 0.8 / max(2 * n, 1)
+    x = np.arange(len(BAND_ORDER))
+    for i, (name, e) in enumerate(entries.items()):
+        for j, (block, hatch, suffix) in enumerate(((e, None, "in coverage"), (e["whole_100m"], "//", "100 m"))):
+            vals = [block[metric].get(b) for b in BAND_ORDER]
+            pos = x + (2 * i + j - n + 0.5) * width
+            bars = ax.bar(pos, [0 if v is None else v for v in vals], width, color=f"C{i}", hatch=hatch,
+                          alpha=0.9 if j == 0 else 0.55, edgecolor="black", linewidth=0.5, label=f"{name}, {suffix}")
+            for b, v in zip(bars, vals):
+                ax.text(b.get_x() + b.get_width() / 2, (v or 0) + 1, "-" if v is None else f"{v:.0f}",
+                        ha="center", fontsize=7)
+    ax.set_xticks(x, [f"{b} m" if b != "overall" else b for b in BAND_ORDER])
+    ax.set_ylim(0, 105)
+    ax.set_ylabel(f"{metric} [%]")
+    ax.set_title(f"{metric} by distance from the pole (test split)")
+    ax.legend(fontsize=8, ncol=2)
+    ax.grid(axis="y", alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
+def plot_speed(speeds: dict, target_hz: float = 10.0):
+    """Milliseconds per sweep on the CPU, stacked by stage where known (``speeds``: name -> the
+    ``speed`` dict of ``roadside.results3d.time_detector``), with the frames/s and a target line."""
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(9, 0.9 + 0.8 * len(speeds)))
+    names = list(speeds)
+    for i, name in enumerate(names):
+        s = speeds[name]
+        left = 0.0
+        stages = s.get("stages_ms") or {"total": s["ms"]}
+        for k, (stage, ms) in enumerate(stages.items()):
+            ax.barh(i, ms, left=left, color=f"C{k}", edgecolor="black", linewidth=0.5,
+                    label=stage if i == 0 or stage not in ax.get_legend_handles_labels()[1] else None)
+            left += ms
+        ax.text(max(left, s["ms"]) + 2, i, f"{s['fps']:.1f} fps (best {s['fps_best']:.1f}), {s['threads']} thread(s)",
+                va="center", fontsize=8)
+    ax.axvline(1000.0 / target_hz, color="red", ls="--", lw=1, label=f"{target_hz:g} Hz")
+    ax.set_yticks(range(len(names)), names)
+    ax.set_xlabel("ms per sweep (median), CPU")
+    ax.set_xlim(0, 1.45 * max(max(s["ms"] for s in speeds.values()), 1000.0 / target_hz))
+    ax.legend(fontsize=8, loc="lower right")
+    ax.grid(axis="x", alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
+def draw_region(ax, xy_range: Sequence[float], color: str = "white", label: str | None = None):
+    """Outline a detector's x-y range ``(x_min, y_min, x_max, y_max)`` (metres, lidar frame). Returns ``ax``."""
+    from matplotlib.patches import Rectangle
+
+    x0, y0, x1, y1 = (float(v) for v in xy_range)
+    ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, edgecolor=color, ls="--", lw=1.0, label=label))
+    return ax
+
+
+def plot_detections_bev(ax, points: np.ndarray, gt_boxes: np.ndarray, det_boxes: np.ndarray,
+                        window: Sequence[float], xy_range: Sequence[float] | None = None, title: str = ""):
+    """A sweep from above with ground truth (green) and detections (red) inside ``window``
+    ``(x_min, x_max, y_min, y_max)`` metres, and the detector's range (dashed). Returns ``ax``."""
+    x0, x1, y0, y1 = (float(v) for v in window)
+    plot_bev(ax, points, extent_m=max(abs(x0), abs(x1), abs(y0), abs(y1)), s=1.0)
+    draw_boxes_bev(ax, gt_boxes, color="lime", lw=1.4, label="ground truth")
+    draw_boxes_bev(ax, det_boxes, color="red", lw=1.0, label="detections")
+    if xy_range is not None:
+        draw_region(ax, xy_range, label="detector range")
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
+    ax.set_title(title, fontsize=10)
+    ax.legend(loc="upper right", fontsize=7)
+    return ax
