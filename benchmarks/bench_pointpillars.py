@@ -5,7 +5,8 @@
 
 Sweeps: the first ``--frames`` of ``DIR``'s test split, or synthetic 64 x 390-ray sweeps of 25 vehicles
 and four corner buildings (``roadside.pillars.synthetic``; about 18,000 returns of 25,000 rays).
-Weights: a trained ``model.pt``, or a random initialisation with anchors of the simulation's four
+Weights: a trained ``model.pt`` (``--checkpoint``; with ``--data`` and no ``--checkpoint``, the profile's
+finished run of the variant on that dataset, ``roadside.pillars.train.default_run_dir``, when it exists), or a random initialisation with anchors of the simulation's four
 vehicle sizes (then few anchors pass the score threshold and post-processing is cheap; pass
 ``--score-threshold 0`` to time NMS on the full ``pre_nms_top_k`` candidates).
 Modes: ``fp32`` (eager, BatchNorm folded), ``bf16`` (the default inference path: backbone and head in
@@ -186,6 +187,13 @@ def main() -> None:
     infer = load_profile(args.profile).pillars.infer
     if args.score_threshold is not None:
         infer = dataclasses.replace(infer, score_threshold=args.score_threshold)
+    if not args.checkpoint and args.data:
+        from roadside.pillars.train import default_run_dir
+
+        found = default_run_dir(load_profile(args.profile), args.variant, args.data) / "model.pt"
+        if found.is_file():
+            args.checkpoint = str(found)
+            print(f"weights: {found}", flush=True)
     sweeps = _sweeps(args)
     modes = [m for m in args.modes.split(",") if m]
     results: dict[str, dict] = {}

@@ -34,6 +34,7 @@ fusion:                   # the paper keeps unmatched detections above a thresho
 # fit (epochs is the cap); the one-cycle schedule spans exactly those steps.
 pillars:
   train:
+    threads: 1            # beside another job, 2 torch threads wait on each other: 7 s a step, against 1.3 s on 1
     epochs: 40
     minutes:
       roadside360: 50
