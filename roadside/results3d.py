@@ -368,22 +368,53 @@ def table5_rows(paper_profile: Profile, cpu_profile: Profile, cpu_runs: dict | N
     return rows
 
 
-def pillar_statistics_rows(sweeps: Sequence[np.ndarray], variants: dict) -> list[dict]:
+def points_in_boxes(points: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    """``(N,)`` bool: which of ``(N, >=3)`` points lie inside any of ``(M, 7)`` boxes (lidar frame, metres).
+
+    >>> pts = np.array([[10.0, 0.0, -2.4], [10.0, 1.5, -2.4], [12.0, 0.0, -2.4]])
+    >>> points_in_boxes(pts, np.array([[10.0, 0.0, -2.4, 4.5, 1.8, 1.5, np.pi / 2]])).tolist()
+    [True, True, False]
+    """
+    p = np.asarray(points, dtype=np.float64)[:, :3]
+    inside = np.zeros(p.shape[0], dtype=bool)
+    for x, y, z, l, w, h, yaw in np.asarray(boxes, dtype=np.float64).reshape(-1, 7):
+        d = p - (x, y, z)
+        near = np.flatnonzero(np.abs(d[:, 2]) <= h / 2)
+        c, s = np.cos(yaw), np.sin(yaw)
+        u = c * d[near, 0] + s * d[near, 1]
+        v = -s * d[near, 0] + c * d[near, 1]
+        inside[near[(np.abs(u) <= l / 2) & (np.abs(v) <= w / 2)]] = True
+    return inside
+
+
+def pillar_statistics_rows(sweeps: Sequence[np.ndarray], variants: dict,
+                           boxes: Sequence[np.ndarray] | None = None) -> list[dict]:
     """Per variant (name -> ``PillarsVariant``): what its range and pillars keep of the sweeps, means
-    over the sweeps of :func:`roadside.pillars.ops.pillar_statistics` (fractions as percent)."""
+    over the sweeps of :func:`roadside.pillars.ops.pillar_statistics` (fractions as percent). With the
+    sweeps' vehicle ``boxes`` (``(M, 7)`` each), also the share of the returns on vehicles (inside
+    their x-y range) that fall below the z floor or above the ceiling."""
     from roadside.pillars.ops import pillar_statistics
 
     rows = []
+    on_vehicle = None if boxes is None else [points_in_boxes(p, b) for p, b in zip(sweeps, boxes)]
     for name, v in variants.items():
         stats = [pillar_statistics(p, v.point_cloud_range, v.voxel_size, v.max_points_per_pillar) for p in sweeps]
         mean = {k: float(np.mean([s[k] for s in stats])) for k in stats[0]}
         nx, ny = v.grid_size
-        rows.append({"variant": name, "grid (nx x ny)": f"{nx} x {ny}", "points per sweep": round(mean["points"]),
-                     "in x-y range %": 100 * mean["frac_in_xy"], "below z floor %": 100 * mean["frac_below_z"],
-                     "above z ceiling %": 100 * mean["frac_above_z"], "kept %": 100 * mean["frac_kept"],
-                     "pillars": round(mean["pillars"]), "grid occupied %": 100 * mean["frac_grid_occupied"],
-                     "points per pillar": mean["mean_points_per_pillar"],
-                     f"pillars over N={v.max_points_per_pillar} %": 100 * mean["frac_pillars_full"]})
+        row = {"variant": name, "grid (nx x ny)": f"{nx} x {ny}", "points per sweep": round(mean["points"]),
+               "in x-y range %": 100 * mean["frac_in_xy"], "below z floor %": 100 * mean["frac_below_z"],
+               "above z ceiling %": 100 * mean["frac_above_z"], "kept %": 100 * mean["frac_kept"],
+               "pillars": round(mean["pillars"]), "grid occupied %": 100 * mean["frac_grid_occupied"],
+               "points per pillar": mean["mean_points_per_pillar"],
+               f"pillars over N={v.max_points_per_pillar} %": 100 * mean["frac_pillars_full"]}
+        if on_vehicle is not None:
+            r = v.point_cloud_range
+            veh = np.concatenate([p[m, :3] for p, m in zip(sweeps, on_vehicle)] + [np.zeros((0, 3))])
+            veh = veh[(veh[:, 0] >= r[0]) & (veh[:, 0] < r[3]) & (veh[:, 1] >= r[1]) & (veh[:, 1] < r[4])]
+            n = max(len(veh), 1)
+            row["vehicle returns below floor %"] = 100 * float(np.sum(veh[:, 2] < r[2])) / n
+            row["vehicle returns above ceiling %"] = 100 * float(np.sum(veh[:, 2] >= r[5])) / n
+        rows.append(row)
     return rows
 
 

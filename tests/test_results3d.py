@@ -161,9 +161,14 @@ def test_pillar_statistics_measure_the_paper_floor(kitti):
     ds = KittiDataset(kitti)
     sweeps = [ds.points(f) for f in ds.frame_ids("train")[:2]]
     cfg = load_profile("paper").pillars
-    rows = {r["variant"]: r for r in pillar_statistics_rows(sweeps, {v: cfg.variant(v) for v in ("paper", "roadside360")})}
+    boxes = [frame_boxes(ds, f, 0).boxes for f in ds.frame_ids("train")[:2]]
+    rows = {r["variant"]: r for r in pillar_statistics_rows(sweeps, {v: cfg.variant(v) for v in ("paper", "roadside360")},
+                                                            boxes)}
     # the road lies at z = -3.17, below the paper's floor at -3: its returns are all cut
     assert rows["paper"]["below z floor %"] > 30 and rows["roadside360"]["below z floor %"] < 1
+    # and the lowest 0.17 m of each vehicle with them (bumpers, wheels); roadside360 keeps all
+    assert 0 < rows["paper"]["vehicle returns below floor %"] < 20
+    assert rows["roadside360"]["vehicle returns below floor %"] == 0
     assert rows["paper"]["in x-y range %"] < rows["roadside360"]["in x-y range %"]
     assert rows["roadside360"]["grid (nx x ny)"] == "320 x 320"
 
