@@ -127,8 +127,9 @@ def plan_steps(minutes: float | None, cap_steps: int, s_per_step: float | None, 
     return int(max(1, min(cap_steps, math.floor((60.0 * minutes - spent_s) / s_per_step))))
 
 
-def _step(model, optimizer, batch, dev, budget) -> tuple:
-    """One optimiser step on a batch; returns the loss parts."""
+def _step(model, optimizer, batch, dev, budget):
+    """One optimiser step on a batch (forward and backward under bf16 autocast if ``budget.bf16``);
+    returns the :class:`~roadside.pillars.loss.LossParts`."""
     with torch.autocast(dev.type, dtype=torch.bfloat16, enabled=budget.bf16):
         cls, box, direction = model(batch["points"].to(dev), batch["num_points"].to(dev),
                                     batch["coords"].to(dev), batch["batch_size"])
@@ -155,7 +156,8 @@ def probe_seconds_per_step(model: PointPillars, frames: PillarFrames, budget, de
     """Median seconds of a training step (data loading included) on a throw-away copy of ``model``.
 
     Runs :data:`PROBE_WARMUP_STEPS` + :data:`PROBE_TIMED_STEPS` steps on the first batches of epoch 0
-    (fewer if the split is small); ``model`` itself is left untouched.
+    (cycled if the split has fewer) and times the last :data:`PROBE_TIMED_STEPS`; ``model`` itself,
+    its BatchNorm statistics included, is left untouched.
     """
     twin = copy.deepcopy(model).train()
     opt = torch.optim.AdamW(twin.parameters(), lr=budget.lr, weight_decay=budget.weight_decay)
@@ -167,7 +169,7 @@ def probe_seconds_per_step(model: PointPillars, frames: PillarFrames, budget, de
     for i in range(n):
         t0 = time.perf_counter()
         _step(twin, opt, next(it), dev, budget)
-        if i >= PROBE_WARMUP_STEPS or n <= PROBE_WARMUP_STEPS:
+        if i >= PROBE_WARMUP_STEPS:
             times.append(time.perf_counter() - t0)
     return float(np.median(times))
 
