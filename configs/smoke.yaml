@@ -30,6 +30,7 @@ detect2d:
     epochs: 1
     frame_step: 2
 fusion:
+  animation_min_s: 1.0    # a smoke test split is a few seconds long
   gain:
     sweep_thresholds: [0.3, 0.5, 0.7]   # a 3 x 3 sweep keeps the smoke notebooks fast
 # PointPillars: a couple of steps on a few frames, to exercise the path end to end (not a result).

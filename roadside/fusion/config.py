@@ -89,6 +89,7 @@ class FusionConfig:
         default_sizes: box of each class for camera-only objects; a class not listed (the 2D
             detector's single class ``vehicle``) gets the first entry's size.
         gain: how :mod:`roadside.twin.gain` scores the result.
+        animation_min_s: the twin animation spans at least this much simulated time (the issue's 10 s).
     """
 
     lidar_threshold: float = 0.5
@@ -100,8 +101,11 @@ class FusionConfig:
     max_lift_distance_m: float = 100.0
     default_sizes: tuple[ClassSize, ...] = DEFAULT_SIZES
     gain: GainConfig = field(default_factory=GainConfig)
+    animation_min_s: float = 10.0
 
     def __post_init__(self) -> None:
+        _check(0 <= self.animation_min_s <= 3600, "animation_min_s",
+               f"must be in [0, 3600], got {self.animation_min_s}")
         for name in ("lidar_threshold", "camera_threshold", "min_lidar_score", "min_camera_score"):
             value = getattr(self, name)
             _check(math.isfinite(value) and 0 <= value <= 1, name, f"must be in [0, 1], got {value}")

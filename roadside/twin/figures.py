@@ -136,11 +136,13 @@ def figure_6(data: SplitData, profile: Profile, path: str | Path) -> dict:
 
 
 def animation(data: SplitData, states: Sequence[TwinState], background: BevBackground, path: str | Path,
-              min_seconds: float = 10.0, size_px: int = 640) -> dict:
+              min_seconds: float = 10.0, size_px: int = 640, max_frames: int | None = None) -> dict:
     """A GIF of the longest run of consecutive frames. Returns ``{"path", "frames", "seconds", "first", "last"}``."""
     from roadside.twin.animate import animate_twin, longest_run
 
     a, b = longest_run([t.scenario for t in data.truths], [t.time_s for t in data.truths])
+    if max_frames is not None:
+        b = min(b, a + max_frames)
     out = animate_twin(path, states[a:b], background, min_seconds, size_px, [t.boxes for t in data.truths[a:b]])
     times = [t.time_s for t in data.truths[a:b]]
     return {"path": out, "frames": b - a, "seconds": float(times[-1] - times[0]) if b - a > 1 else 0.0,

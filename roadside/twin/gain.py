@@ -297,6 +297,24 @@ class GainReport:
         fused = [r for r in self.sweep if r["system"] == "fused" and not math.isnan(r["f1"])]
         return max(fused, key=lambda r: r["f1"]) if fused else {}
 
+    def summary_rows(self, criterion: str = "centre") -> list[dict]:
+        """One row per system: precision, recall, F1 (percent) and the tallies, whole split."""
+        return [{"system": s, "precision": c.precision, "recall": c.recall, "f1": c.f1, "tp": c.tp, "fp": c.fp,
+                 "found": c.found, "num_gt": c.num_gt}
+                for s, c in ((s, self.scores[criterion][s].overall) for s in SYSTEMS)]
+
+    def band_rows(self, criterion: str = "centre") -> list[dict]:
+        """One row per distance band: F1 (and recall) of each system, and the objects counted there."""
+        sc = self.scores[criterion]
+        rows = []
+        for band in sc["fused"].by_band:
+            row = {"band": band, "num_gt": sc["fused"].by_band[band].num_gt}
+            for s in SYSTEMS:
+                row[f"f1 {s}"] = sc[s].by_band[band].f1
+                row[f"recall {s}"] = sc[s].by_band[band].recall
+            rows.append(row)
+        return rows
+
     def to_dict(self) -> dict:
         """The JSON of ``results/metrics/fusion.json`` (NaN -> null)."""
         def block(criterion: str) -> dict:

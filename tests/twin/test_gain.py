@@ -116,6 +116,10 @@ def test_perfect_lidar_fused_is_at_least_as_good_and_cameras_add_what_lidar_miss
     assert d["by_visibility"]["camera_only"]["recall"] == {"lidar": 0.0, "camera": 100.0, "fused": 100.0}
     n = len(FusionConfig().gain.sweep_thresholds)
     assert len(d["sweep"]["rows"]) == n * n + 2 * n and d["sweep"]["best_fused"]["f1"] == 100.0
+    rows = {r["system"]: r for r in report.summary_rows()}
+    assert rows["lidar"]["recall"] == 75.0 and rows["fused"]["found"] == 4 and rows["camera"]["num_gt"] == 4
+    bands = report.band_rows()
+    assert sum(b["num_gt"] for b in bands) == 4 and bands[0]["f1 fused"] == 100.0
 
 
 def _write_predictions(ds, ids, out, seed):

@@ -1,0 +1,53 @@
+"""The study's stages, each cached by what decides its output, so reruns and interrupted runs skip done work.
+
+dataset (``ensure_dataset``) -> camera detector run -> camera predictions on a split;
+dataset -> LiDAR detector run -> LiDAR predictions on a split; both -> fusion and the twin.
+Every stage returns a folder; the folder's name is a digest of its inputs (configuration, data,
+weights), and a stage whose folder is complete returns at once. Notebooks 03-07 and the online
+benchmark all reach the detectors through these functions, so they share one set of runs.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from roadside.config import Profile
+
+#: The PointPillars variant that feeds the fusion: the one covering the whole intersection.
+FUSION_LIDAR_VARIANT = "roadside360"
+
+
+def camera_run(profile: Profile, data_root: str | Path):
+    """The profile's trained camera detector (``detect2d.train.TrainResult``): trained, resumed or returned."""
+    from roadside.detect2d.train import profile_run_dir, train
+
+    return train(profile.detect2d, data_root, profile_run_dir(profile.detect2d, data_root))
+
+
+def camera_predictions(profile: Profile, data_root: str | Path, split: str = "test", progress: bool = True) -> Path:
+    """Folder with ``label_K/ID.txt`` for every frame of ``split``: the camera detector's predictions."""
+    from roadside.detect2d.report import prediction_dir, predict_split
+
+    run = camera_run(profile, data_root)
+    infer = profile.detect2d.infer
+    out = prediction_dir(run.run_dir, run.weights, infer, split)
+    return predict_split(run.weights, data_root, split, out, infer, cameras=profile.detect2d.cameras, progress=progress)
+
+
+def lidar_run(profile: Profile, data_root: str | Path, variant: str = FUSION_LIDAR_VARIANT, progress: bool = True):
+    """The profile's trained PointPillars of ``variant`` (``pillars.train.TrainResult``)."""
+    from roadside.pillars.train import ensure_trained
+
+    return ensure_trained(profile, variant, data_root, progress=progress)
+
+
+def lidar_predictions(profile: Profile, data_root: str | Path, split: str = "test", variant: str = FUSION_LIDAR_VARIANT,
+                      progress: bool = True) -> Path:
+    """Folder with ``label_velo/ID.txt`` for every frame of ``split``: PointPillars' predictions."""
+    from roadside.pillars.predict import PillarsDetector
+    from roadside.results3d import cached_predictions, pillars_prediction_dir
+
+    run = lidar_run(profile, data_root, variant, progress)
+    out = pillars_prediction_dir(run.model_path, profile.pillars.infer, split)
+    detector = PillarsDetector.from_checkpoint(run.model_path, profile.pillars.infer)
+    return cached_predictions(detector, data_root, split, out, progress=progress)
