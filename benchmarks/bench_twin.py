@@ -5,12 +5,14 @@ reports the median time per update and per stage (``detect2d``, ``detect3d``, ``
 Reading the frame from disk is not timed: the loop starts with the images and the sweep in memory,
 as a live rig delivers them.
 
-Detectors. Until the trained detectors are wired in here, the two detector stages **replay**
-detections instead of running networks, so ``update_ms`` times the loop and the fusion only:
+Detectors. By default the profile's trained detectors run (YOLOv5 on the four images as one
+batch, PointPillars ``roadside360`` on the sweep), reached through :mod:`roadside.pipeline`, which
+returns the cached runs (and trains them first when a profile has none yet). To time the loop and
+the fusion alone, the detector stages can **replay** detections instead:
 
 * ``--pred PRED`` replays recorded predictions (``PRED/label_K/ID.txt``, ``PRED/label_velo/ID.txt``,
   or ``--lidar-pred`` for the LiDAR's folder);
-* without ``--pred``, GT-derived pseudo-detections (:mod:`roadside.twin.synthetic`) are replayed.
+* ``--pseudo`` replays GT-derived pseudo-detections (:mod:`roadside.twin.synthetic`).
 
 The JSON says which (``detectors``). Data: ``--data DIR``, else the profile's simulated dataset
 (``ensure_dataset``), or ``--synthetic`` for a synthetic dataset written to ``build/`` (timing only).
@@ -40,11 +42,12 @@ from roadside.paths import BUILD_DIR
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--profile", default="smoke")
+    ap.add_argument("--profile", default="cpu")
     ap.add_argument("--data", default=None, help="dataset folder (default: the profile's simulated dataset)")
     ap.add_argument("--synthetic", action="store_true", help="use a synthetic dataset (roadside.twin.synthetic)")
     ap.add_argument("--pred", default=None, help="recorded predictions to replay (label_K/, label_velo/)")
     ap.add_argument("--lidar-pred", default=None, help="folder of the LiDAR's label_velo/ (default: --pred)")
+    ap.add_argument("--pseudo", action="store_true", help="replay GT-derived pseudo-detections (no networks)")
     ap.add_argument("--split", default="test")
     ap.add_argument("--frames", type=int, default=100, help="at most this many frames")
     ap.add_argument("--warmup", type=int, default=2, help="updates not counted")
@@ -73,19 +76,33 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr)
         return 2
     calibs = [ds.calib(f) for f in ids]
-    if args.pred:
-        dets = read_frame_detections(args.pred, ids, [c.Tr_velo_to_cam for c in calibs], profile.rig.num_cameras,
-                                     lidar_root=args.lidar_pred)
-        detectors = f"recorded predictions replayed from {args.pred}: the detector stages time no network"
-    else:
-        from roadside.twin.synthetic import pseudo_detections
-
-        rng = np.random.default_rng(args.seed)
-        dets = [pseudo_detections(ds, f, rng) for f in ids]
-        detectors = "GT-derived pseudo-detections replayed: the detector stages time no network"
     geometry = SensorGeometry.of(calibs[0], profile.rig)
-    replay = ReplayDetectors(dets)
-    twin = OnlineTwin(replay.detect_2d, replay.detect_3d, geometry, profile.fusion, parallel=args.parallel)
+    if args.pred or args.pseudo:
+        if args.pred:
+            dets = read_frame_detections(args.pred, ids, [c.Tr_velo_to_cam for c in calibs], profile.rig.num_cameras,
+                                         lidar_root=args.lidar_pred)
+            detectors = f"recorded predictions replayed from {args.pred}: the detector stages time no network"
+        else:
+            from roadside.twin.synthetic import pseudo_detections
+
+            rng = np.random.default_rng(args.seed)
+            dets = [pseudo_detections(ds, f, rng) for f in ids]
+            detectors = "GT-derived pseudo-detections replayed: the detector stages time no network"
+        replay = ReplayDetectors(dets)
+        detect_2d, detect_3d = replay.detect_2d, replay.detect_3d
+    else:
+        from roadside.detect2d.predict import Detector
+        from roadside.online import eq8_detector
+        from roadside.pillars.predict import PillarsDetector
+        from roadside.pipeline import FUSION_LIDAR_VARIANT, camera_run, lidar_run
+
+        camera = Detector.from_weights(camera_run(profile, data).weights, profile.detect2d.infer)
+        detect_2d = eq8_detector(camera, camera.names)
+        lidar = lidar_run(profile, data)
+        detect_3d = PillarsDetector.from_checkpoint(lidar.model_path, profile.pillars.infer)
+        detectors = (f"trained: {profile.detect2d.model} ({profile.detect2d.infer.precision}, imgsz "
+                     f"{profile.detect2d.infer.imgsz}, 4 cameras batched) + PointPillars {FUSION_LIDAR_VARIANT}")
+    twin = OnlineTwin(detect_2d, detect_3d, geometry, profile.fusion, parallel=args.parallel)
     objects = []
     with twin:
         for f in ids:
