@@ -6,19 +6,20 @@ dataset:
   val_scenarios: 2
   test_scenarios: 2
   record_every_steps: 20  # one frame per simulated second
-# Camera detector: YOLOv5n (the smallest v5) trained from scratch for about an hour on this 2-core CPU.
-# What each setting gave here (1-epoch trials, notebook 03 and results/README.md have the numbers):
-# BF16 autocast + channels-last trains 2.6x faster than FP32 (0.26 against 0.66 s per 640 px image);
-# 512 px mosaic crops cost 0.11 s per image against 0.19 s at 640 and scored higher for the same
-# images; one optimiser step per batch of 8 (nominal_batch 8; YOLOv5's 64 accumulates 8 batches per
-# step) took val mAP50 after one epoch from 2 % to 36 %; SGD at the paper's lr 0.01 beat ultralytics'
-# auto (AdamW); mosaic off halved it. A fixed number of epochs, not a wall-clock budget, so the run is
-# the same on a busier or faster machine (8 epochs of 3,200 images took ~50 min here).
+# Camera detector: YOLOv5n (the smallest v5) trained from scratch for under an hour on this 2-core CPU.
+# What each setting gave here (short trials; results/README.md and notebook 03 have the numbers):
+# both cores (ultralytics alone uses cores - 1 = one thread here) 1.8x; BF16 autocast + channels-last
+# 2.1x over FP32 (0.108 against 0.23 s per 640 px training image); 512 px mosaic crops 0.060 s per
+# image and a higher AP than 640 px for the same images; one optimiser step per batch of 8
+# (nominal_batch 8; YOLOv5's 64 accumulates 8 batches per step) took val mAP50 after one epoch from
+# 2 % to 36 %; SGD at the paper's lr 0.01 beat ultralytics' auto (AdamW: 0 % after one epoch);
+# mosaic off halved it. A fixed number of epochs, not a wall-clock budget, so the run is the same on a
+# busier or faster machine (15 epochs of 3,200 images: ~55 min here).
 detect2d:
   model: yolov5n
   train:
     imgsz: 512
-    epochs: 8
+    epochs: 15
     batch: 8
     nominal_batch: 8
     warmup_epochs: 0.3
@@ -32,10 +33,10 @@ detect2d:
   infer:
     imgsz: 512              # rectangular 512x384, as trained
     precision: auto
-  compare:                  # Table 3: each model 5 epochs of every 4th training frame (4,000 images)
-    models: [yolov5n, yolov5s, yolov8n, yolo11n]
-    epochs: 5
-    frame_step: 4
+  compare:                  # Table 3: each model 3 epochs of every other training frame (4,800 images)
+    models: [yolov5n, yolov5s, yolov8n]
+    epochs: 3
+    frame_step: 2
 fusion:                   # the paper keeps unmatched detections above a threshold it does not state
   lidar_threshold: 0.5
   camera_threshold: 0.5

@@ -71,6 +71,8 @@ class TrainConfig:
             halves an epoch while keeping every scenario, vehicle mix and camera.
         val_frame_step: the same for the ``val`` split, validated after every epoch.
         device: ``auto`` (first GPU, else CPU), ``cpu``, or a CUDA index such as ``0``.
+        threads: intra-op CPU threads of the training process (0: every core). Ultralytics' own
+            choice on a CPU is cores - 1: a single thread on a 2-core machine, half its speed.
         seed: seed of initialisation, augmentation and sampling.
         save_period: also keep ``weights/epochN.pt`` every that many epochs (``last.pt`` is always kept).
         plots: draw ultralytics' training plots (label histograms, batches, curves).
@@ -98,6 +100,7 @@ class TrainConfig:
     frame_step: int = 1
     val_frame_step: int = 1
     device: str = "auto"
+    threads: int = 0
     seed: int = 0
     save_period: int = -1
     plots: bool = False
@@ -128,6 +131,7 @@ class TrainConfig:
         _check(1 <= self.val_frame_step <= 1000, "val_frame_step", f"must be in [1, 1000], got {self.val_frame_step}")
         _check(self.device == "auto" or self.device == "cpu" or bool(re.fullmatch(r"\d+(,\d+)*", self.device)),
                "device", f"must be auto, cpu or CUDA indices like 0 or 0,1; got {self.device!r}")
+        _check(0 <= self.threads <= 256, "threads", f"must be in [0, 256], got {self.threads}")
         _check(self.save_period == -1 or self.save_period >= 1, "save_period",
                f"must be -1 (off) or >= 1, got {self.save_period}")
 

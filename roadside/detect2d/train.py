@@ -25,7 +25,11 @@ contiguous layout on the CPU. For the duration of training :func:`_cpu_bf16` rou
 ``torch.autocast("cpu", torch.bfloat16)`` (training steps and the per-epoch validation), and a
 callback moves the network and its EMA copy to channels-last before the first step, the layout
 oneDNN's BF16 convolutions want. Weights, gradients and the optimiser stay FP32 (no loss scaling is
-needed for BF16); checkpoints are written in FP32 and NCHW as always. On a GPU, ultralytics' AMP self-test would download ``yolo26n.pt``; it is replaced for the
+needed for BF16); checkpoints are written in FP32 and NCHW as always.
+
+Threads: on a CPU ultralytics sets torch to ``cores - 1`` intra-op threads (one on this 2-core
+machine) for the rest of the process; :func:`train` sets ``TrainConfig.threads`` (default every
+core) once the trainer has picked its device, and restores the previous count when it returns. On a GPU, ultralytics' AMP self-test would download ``yolo26n.pt``; it is replaced for the
 duration of training by :func:`offline_amp_check`, which compares FP32 and autocast outputs of the
 model being trained instead.
 """
@@ -36,6 +40,7 @@ import contextlib
 import csv
 import io
 import json
+import os
 import shutil
 import time
 from collections.abc import Callable, Iterator
@@ -88,10 +93,10 @@ class TrainResult:
 
 def run_signature(cfg: Detect2DConfig, view: YoloView) -> dict:
     """What must match for a run to be resumed: model, classes, cameras, the data (view fingerprint), training
-    settings except the device and loader workers."""
+    settings except where they run (device, loader workers, CPU threads)."""
     train = to_dict(cfg.train)
-    train.pop("device")
-    train.pop("workers")
+    for key in ("device", "workers", "threads"):
+        train.pop(key)
     return {"model": cfg.model, "names": list(cfg.class_names), "cameras": list(cfg.cameras), "train": train,
             "source": str(view.source), "data": view.fingerprint}
 
@@ -209,6 +214,22 @@ def _cpu_bf16(enabled: bool) -> Iterator[None]:
         yield
     finally:
         trainer_module.autocast, validator_module.autocast = originals
+
+
+@contextlib.contextmanager
+def _cpu_threads(threads: int) -> Iterator[Callable]:
+    """A callback that sets torch's intra-op threads to ``threads`` once ultralytics has picked the
+    device (it sets cores - 1 on a CPU), and the thread count of before restored afterwards (so
+    inference in the same process, a notebook's, is not left on one thread)."""
+    before = torch.get_num_threads()
+
+    def set_threads(trainer) -> None:
+        torch.set_num_threads(threads)
+
+    try:
+        yield set_threads
+    finally:
+        torch.set_num_threads(before)
 
 
 def _channels_last(trainer) -> None:
@@ -348,14 +369,18 @@ def train(cfg: Detect2DConfig, dataset_root: str | Path, run_dir: str | Path, re
     recorder = _Recorder(run_dir, signature, cfg.class_names, cfg.train.imgsz)
     cpu_bf16 = on_cpu(cfg.train.device) and resolve_train_precision(cfg.train.precision, cfg.train.device) == "bf16"
 
+    threads = cfg.train.threads or os.cpu_count() or 1
+
     def attach(model) -> None:
         recorder.attach(model)
+        if on_cpu(cfg.train.device):
+            model.add_callback("on_pretrain_routine_start", set_threads)
         if cpu_bf16:
             model.add_callback("on_pretrain_routine_end", _channels_last)
         for event, fn in (callbacks or {}).items():
             model.add_callback(event, fn)
 
-    with _no_download_amp_check(), _cpu_bf16(cpu_bf16):
+    with _no_download_amp_check(), _cpu_bf16(cpu_bf16), _cpu_threads(threads) as set_threads:
         if resumable:
             model = YOLO(str(last), task="detect")
             attach(model)

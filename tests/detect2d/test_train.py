@@ -143,10 +143,11 @@ def test_run_folder_is_keyed_by_configuration_and_data(tmp_path):
 
 
 @pytest.mark.slow
-def test_bf16_training_on_the_cpu_runs_convolutions_in_bf16_channels_last(tiny_dataset, tmp_path):
-    seen = []
+def test_bf16_training_on_the_cpu_runs_bf16_channels_last_on_all_threads(tiny_dataset, tmp_path):
+    seen, threads = [], []
 
     def watch(trainer):
+        threads.append(torch.get_num_threads())
         conv = trainer.model.model[0].conv
 
         def hook(module, inputs, output):
@@ -155,10 +156,12 @@ def test_bf16_training_on_the_cpu_runs_convolutions_in_bf16_channels_last(tiny_d
 
         conv.register_forward_hook(hook)
 
-    cfg = dataclasses.replace(TINY, train=dataclasses.replace(TINY.train, precision="bf16", epochs=1))
+    cfg = dataclasses.replace(TINY, train=dataclasses.replace(TINY.train, precision="bf16", epochs=1, threads=2))
+    before = torch.get_num_threads()
     result = train(cfg, tiny_dataset, tmp_path / "run", view_dir=tmp_path / "view",
                    callbacks={"on_pretrain_routine_end": watch})
     assert seen and all(s == (torch.bfloat16, True) for s in seen)
+    assert threads == [2] and torch.get_num_threads() == before  # ultralytics' cores - 1 undone, then restored
     model = load_weights(result.weights)  # checkpoints stay FP32 and load into a contiguous network
     assert all(p.dtype == torch.float32 for p in model.net.parameters())
     import ultralytics.engine.trainer as trainer_module
