@@ -9,8 +9,8 @@ Two axes, combined by name at run time:
   trained model carries its own geometry.
 * **profile** -- ``configs/{smoke,cpu,paper}.yaml``. Its ``pillars`` section holds both variants
   (each may be overridden field by field) and *one* training budget (:class:`TrainConfig`: epochs,
-  frames, batch, learning rate, augmentation) and inference settings (:class:`InferConfig`) that
-  apply to whichever variant is trained.
+  or minutes per variant (:class:`VariantMinutes`), frames, batch, learning rate, augmentation) and
+  inference settings (:class:`InferConfig`) that apply to whichever variant is trained.
 
 So "``roadside360`` trained under the ``cpu`` profile" is ``load_profile("cpu").pillars`` with
 ``variant="roadside360"``, i.e. ``python -m roadside train3d --profile cpu --variant roadside360``;
