@@ -35,6 +35,7 @@ unit: setup
 	$(PY) -m pytest -q
 
 reproduce: setup
+	$(PY) -m roadside train --profile $(PROFILE)
 	$(PY) -m roadside notebooks --profile $(PROFILE) --out results/notebooks --results results
 
 lab: setup

@@ -15,6 +15,21 @@ def _notebooks(args: argparse.Namespace) -> int:
     return 0
 
 
+def _train(args: argparse.Namespace) -> int:
+    from roadside.config import load_profile
+    from roadside.kitti.export import ensure_dataset
+    from roadside.paths import BUILD_DIR
+    from roadside.training import run_lane, train_all
+
+    profile = load_profile(args.profile)
+    data = Path(args.data) if args.data else ensure_dataset(profile)
+    if args.lane == "all":
+        return train_all(args.profile, data, BUILD_DIR / "logs", poll_s=args.poll_s)
+    for run in run_lane(args.lane, profile, data, threads=args.threads):
+        print(f"train {run.lane}: {run.name} done in {run.train_minutes:.1f} min -> {run.run_dir}", flush=True)
+    return 0
+
+
 def _simulate(args: argparse.Namespace) -> int:
     from roadside.config import load_profile
     from roadside.kitti.export import simulate
@@ -193,6 +208,16 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
                      help="scenario processes side by side")
     sim.set_defaults(func=_simulate)
+
+    tr = sub.add_parser("train", help="train every detector of a profile (camera and LiDAR lanes side by side); "
+                                      "resumes, and returns finished runs at once")
+    tr.add_argument("--profile", default="cpu", help="profile name (configs/NAME.yaml) or YAML path")
+    tr.add_argument("--data", help="dataset folder (default: the profile's, simulated first if missing)")
+    tr.add_argument("--lane", default="all", choices=("all", "camera", "lidar"),
+                    help="all: both lanes as two processes (logs in build/logs/); else one lane here")
+    tr.add_argument("--threads", type=int, default=0, help="CPU threads of a single lane (0: its default)")
+    tr.add_argument("--poll-s", type=float, default=60.0, help="seconds between the lanes' status lines")
+    tr.set_defaults(func=_train)
 
     nb = sub.add_parser("notebooks", help="run the numbered notebooks with papermill")
     nb.add_argument("--profile", default="cpu", help="profile name (configs/NAME.yaml) or YAML path")
