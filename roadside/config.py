@@ -23,19 +23,14 @@ from typing import Any
 
 import yaml
 
+from roadside.config_check import ConfigError, check as _check  # noqa: F401  (ConfigError is re-exported)
 from roadside.detect2d.config import Detect2DConfig
 from roadside.evaluate.config import EvalConfig
 from roadside.fusion.config import FusionConfig
 from roadside.paths import CONFIGS_DIR
+from roadside.pillars.config import PillarsConfig
 
 
-class ConfigError(ValueError):
-    """A configuration value is missing, unknown, of the wrong type or out of range."""
-
-
-def _check(ok: bool, name: str, message: str) -> None:
-    if not ok:
-        raise ConfigError(f"{name}: {message}")
 
 
 # --------------------------------------------------------------------------- rig (Table 2)
@@ -290,8 +285,6 @@ class LabelConfig:
 
 
 # --------------------------------------------------------------------------- profile
-
-from roadside.pillars.config import PillarsConfig  # noqa: E402  (its checks raise the ConfigError above)
 
 
 @dataclass(frozen=True)

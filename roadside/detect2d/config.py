@@ -21,6 +21,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from roadside.kitti.labels import VEHICLE_TYPES
+from roadside.config_check import check as _check
 
 #: The paper's single class: every motor vehicle (KITTI types Car, Van, Truck, Bus) is a "vehicle".
 SINGLE_CLASS_NAME = "vehicle"
@@ -28,11 +29,6 @@ SINGLE_CLASS_NAME = "vehicle"
 _MODEL_NAME = re.compile(r"^yolo(v\d+|\d+)[nslmx]$")
 
 
-def _check(ok: bool, name: str, message: str) -> None:
-    from roadside.config import ConfigError  # late: roadside.config imports this module
-
-    if not ok:
-        raise ConfigError(f"{name}: {message}")
 
 
 @dataclass(frozen=True)

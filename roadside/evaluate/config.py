@@ -11,13 +11,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from roadside.config_check import check as _check
 
 
-def _check(ok: bool, name: str, message: str) -> None:
-    if not ok:
-        from roadside.config import ConfigError  # imported here: roadside.config imports this module
-
-        raise ConfigError(f"{name}: {message}")
 
 
 @dataclass(frozen=True)

@@ -43,13 +43,9 @@ import math
 from dataclasses import dataclass, field
 
 from roadside.kitti.labels import VEHICLE_TYPES
+from roadside.config_check import ConfigError, check as _check
 
 
-def _check(ok: bool, name: str, message: str) -> None:
-    if not ok:
-        from roadside.config import ConfigError
-
-        raise ConfigError(f"{name}: {message}")
 
 
 @dataclass(frozen=True)
@@ -361,8 +357,6 @@ class PillarsConfig:
     def variant(self, name: str) -> PillarsVariant:
         """The variant called ``name`` (one of :data:`VARIANTS`)."""
         if name not in VARIANTS:
-            from roadside.config import ConfigError
-
             raise ConfigError(f"pillars: unknown variant {name!r} (known: {', '.join(VARIANTS)})")
         return getattr(self, name)
 
