@@ -4,13 +4,23 @@ pyrender picks its OpenGL platform from ``PYOPENGL_PLATFORM`` when it is first i
 pyrender 0.1.45 still uses ``np.infty`` (removed in numpy 2). Import pyrender as
 ``from roadside.sensors.gl import pyrender`` and nowhere else, so both happen exactly once,
 before any OpenGL import. A platform the user set (``osmesa``) is kept.
+
+Mesa's llvmpipe (the software EGL renderer) and triton (which torch imports the first time an
+optimiser or ``torch.compile`` runs) each carry their own LLVM; triton imported *after* a
+llvmpipe context exists crashes the process (a segmentation fault, measured here with triton
+3.9 and Mesa's llvmpipe: render, then ``torch.optim.AdamW``). Importing triton first, when it
+is installed, avoids it, so this module does that before pyrender.
 """
 
 from __future__ import annotations
 
+import importlib.util
 import os
 
 import numpy as np
+
+if importlib.util.find_spec("triton") is not None:
+    import triton  # noqa: F401  (before any GL context: see the module docstring)
 
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 if not hasattr(np, "infty"):

@@ -37,3 +37,23 @@ def test_pixel_mapping_round_trip():
 def test_oversized_image_is_a_clear_error(world):
     with pytest.raises(ValueError, match="px a side"):
         render_top_down(world, extent_m=1000.0, px_per_m=10.0)
+
+
+def test_torch_optimiser_after_rendering_does_not_crash(tmp_path):
+    # llvmpipe's LLVM and triton's clash when triton loads after a GL context (roadside.sensors.gl)
+    import subprocess
+    import sys
+
+    script = (
+        "import torch\n"
+        "from roadside.config import TrafficConfig\n"
+        "from roadside.scene.world import build_world\n"
+        "from roadside.sensors.topdown import render_top_down\n"
+        "from roadside.sim.network import build_network\n"
+        f"net = build_network(TrafficConfig(), {str(tmp_path)!r}).net\n"
+        "render_top_down(build_world(net, TrafficConfig(), seed=0), 20.0, 4.0)\n"
+        "p = torch.nn.Parameter(torch.zeros(2))\n"
+        "torch.optim.AdamW([p]).step()\n"
+        "print('ok')\n")
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0 and done.stdout.strip().endswith("ok"), done.stderr[-2000:]
