@@ -18,7 +18,6 @@ distance band (``0-30``, ``30-50``, ``50-100`` m from the pole) and ``overall``.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import json
 import math
 import time
@@ -30,6 +29,7 @@ import numpy as np
 from roadside.atomic import write_text_atomic
 from roadside.config import Profile, fingerprint
 from roadside.detections3d import Detections3D, predict_split
+from roadside.digest import file_sha256
 from roadside.evaluate.config import EvalConfig
 
 #: Evaluator band names -> the names of ``detect3d.json``.
@@ -88,7 +88,7 @@ def score_predictions(data_root: str | Path, pred_dir: str | Path, split: str, c
 
 def file_digest(path: str | Path) -> str:
     """First 16 hex digits of the SHA-256 of a file (a model's identity for caches)."""
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
+    return file_sha256(path, 16)
 
 
 def cached_predictions(detect: Callable[[np.ndarray], Detections3D], data_root: str | Path, split: str,

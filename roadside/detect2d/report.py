@@ -13,7 +13,6 @@ instead of running the network.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import json
 import math
 import os
@@ -24,6 +23,7 @@ import numpy as np
 
 from roadside.atomic import write_text_atomic
 from roadside.detect2d.config import Detect2DConfig, InferConfig
+from roadside.digest import file_sha256
 from roadside.evaluate.config import EvalConfig
 from roadside.evaluate.evaluator import Evaluation
 
@@ -42,7 +42,7 @@ def band_name(low: float, high: float) -> str:
 
 def weights_digest(path: str | Path) -> str:
     """First 12 hex digits of the sha256 of a weights file (keys the cached predictions)."""
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:12]
+    return file_sha256(path, 12)
 
 
 def prediction_dir(run_dir: str | Path, weights: str | Path, infer: InferConfig, split: str) -> Path:

@@ -21,7 +21,6 @@ resumed run writes the same bytes as an uninterrupted one.
 
 from __future__ import annotations
 
-import hashlib
 import importlib.metadata
 import json
 import multiprocessing
@@ -38,6 +37,7 @@ import numpy as np
 from roadside import __version__
 from roadside.atomic import write_text_atomic, write_with
 from roadside.config import Profile, to_dict
+from roadside.digest import file_sha256
 from roadside.kitti.calib import calib_from_rig, format_calib
 from roadside.kitti.dataset import SPLITS
 from roadside.kitti.labels import format_labels
@@ -230,14 +230,6 @@ def _record_scenario(task: ScenarioTask, ticks=None) -> list[str]:
     return ids
 
 
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with path.open("rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
-
-
 def _versions() -> dict[str, str]:
     out = {"python": platform.python_version(), "roadside": __version__}
     for name in PACKAGES:
@@ -256,7 +248,7 @@ def write_manifest(out_dir: Path, record: dict, splits: dict[str, list[str]], no
         "versions": _versions(),
         "splits": {name: len(ids) for name, ids in splits.items()},
         "objects_without_lidar_return": no_lidar_return,
-        "sha256": {str(p.relative_to(out_dir)): _sha256(p) for p in files},
+        "sha256": {str(p.relative_to(out_dir)): file_sha256(p) for p in files},
     }
     path = out_dir / "manifest.json"
     write_text_atomic(path, json.dumps(manifest, indent=1, sort_keys=True) + "\n")

@@ -37,6 +37,7 @@ from tqdm.auto import tqdm
 
 from roadside.atomic import write_text_atomic, write_with
 from roadside.config import Profile, to_dict
+from roadside.digest import file_sha256
 from roadside.kitti.dataset import KittiDataset
 from roadside.pillars.anchors import AnchorSet, anchor_grid, anchor_sizes_from_labels
 from roadside.pillars.config import PillarsVariant
@@ -179,7 +180,7 @@ def data_fingerprint(data_root: str | Path) -> str:
     path = Path(data_root) / "manifest.json"
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no dataset manifest (is {data_root} a dataset folder?)")
-    return hashlib.sha256(path.read_bytes()).hexdigest()[:16]
+    return file_sha256(path, 16)
 
 
 def run_key(profile: Profile, variant_name: str, data_root: str | Path) -> dict:
