@@ -1,3 +1,5 @@
+"""Fixtures shared by the scene and sensor tests: the intersection network, its world, the rig."""
+
 import numpy as np
 import pytest
 
