@@ -33,8 +33,8 @@ detect2d:
   infer:
     imgsz: 512              # rectangular 512x384, as trained
     precision: auto
-  compare:                  # Table 3: each model 3 epochs of every other training frame (4,800 images)
-    models: [yolov5n, yolov5s, yolov8n]
+  compare:                  # Table 3: each model 3 epochs of every other training frame (4,800 images, ~6-11 min)
+    models: [yolov5n, yolov5s, yolov8n, yolo11n]
     epochs: 3
     frame_step: 2
 fusion:                   # the paper keeps unmatched detections above a threshold it does not state
