@@ -37,9 +37,19 @@ detect2d:
     models: [yolov5n, yolov5s, yolov8n, yolo11n]
     epochs: 3
     frame_step: 2
-fusion:                   # the paper keeps unmatched detections above a threshold it does not state
+# Fusion: the paper keeps unmatched detections above thresholds it does not state, and its
+# detectors hand over detections at their operating points. Our prediction files carry every score
+# down to 0.001 (for AP), and with all of them entering (min scores 0) low-score LiDAR boxes matched
+# with low-score 2D boxes are kept as "matched": fused F1 on the test split was 78.8 against the
+# LiDAR's 85.1. Chosen on the val split (never the test split) over min_lidar_score {0.1, 0.3, 0.5}
+# x min_camera_score {0.1, 0.25, 0.5} x camera_threshold {0.5, 0.7} x absorb_iou {0, 0.3}:
+# val F1 fused 79.9-80.0 against LiDAR 76.9 with the values below (min 0: 75.3).
+fusion:
   lidar_threshold: 0.5
-  camera_threshold: 0.5
+  camera_threshold: 0.7
+  min_lidar_score: 0.3      # PointPillars' boxes enter the fusion from 0.3
+  min_camera_score: 0.25    # YOLO's usual predict confidence
+  absorb_iou: 0.3
 # PointPillars: both variants train under one budget, timed: make reproduce must stay within 3 hours
 # with YOLO's hour and the simulation, so roadside360 gets 50 minutes and the paper variant (twice the
 # cells per sweep, so about 4x fewer steps) 25. train() times a few steps first and plans the steps that

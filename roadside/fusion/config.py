@@ -80,6 +80,10 @@ class FusionConfig:
             this distance are one object (less than a lane width, so vehicles side by side stay two).
         absorb_camera_only: a camera-only object within ``merge_radius_m`` of a kept LiDAR-backed
             object is that object seen again and adds nothing (our rule; the paper is silent on it).
+        absorb_iou: an unmatched 2D box whose IoU with the image box of a kept LiDAR-backed object
+            (its 3D box's corners projected into that camera, Eqs. 1-4) reaches this is that object
+            seen again and adds nothing (our rule; 0 turns it off). It catches what the BEV radius
+            misses: a lift is metres off when the box's bottom edge is hidden or the vehicle is far.
         max_lift_distance_m: camera-only objects lifted farther from the pole than this are dropped
             (near the horizon one pixel moves the road point by metres).
         default_sizes: box of each class for camera-only objects; a class not listed (the 2D
@@ -94,6 +98,7 @@ class FusionConfig:
     min_camera_score: float = 0.0
     merge_radius_m: float = 3.0
     absorb_camera_only: bool = True
+    absorb_iou: float = 0.0
     max_lift_distance_m: float = 100.0
     default_sizes: tuple[ClassSize, ...] = DEFAULT_SIZES
     gain: GainConfig = field(default_factory=GainConfig)
@@ -105,6 +110,7 @@ class FusionConfig:
         for name in ("lidar_threshold", "camera_threshold", "min_lidar_score", "min_camera_score"):
             value = getattr(self, name)
             _check(math.isfinite(value) and 0 <= value <= 1, name, f"must be in [0, 1], got {value}")
+        _check(0 <= self.absorb_iou < 1, "absorb_iou", f"must be in [0, 1), got {self.absorb_iou}")
         _check(0 < self.merge_radius_m <= 20, "merge_radius_m", f"must be in (0, 20], got {self.merge_radius_m}")
         _check(0 < self.max_lift_distance_m <= 1000, "max_lift_distance_m",
                f"must be in (0, 1000], got {self.max_lift_distance_m}")

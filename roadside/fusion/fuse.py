@@ -16,7 +16,9 @@ Steps (the paper's "fusion strategy", then the twin's placement of camera-only o
 5. Kept camera-only boxes are lifted to the road (:mod:`roadside.fusion.lift`); lifts of different
    cameras within ``merge_radius_m`` merge into one object (leader's class, size, yaw and score,
    score-weighted mean position); with ``absorb_camera_only`` a lift within ``merge_radius_m`` of a
-   kept LiDAR-backed object is that object seen again and adds nothing.
+   kept LiDAR-backed object is that object seen again and adds nothing; with ``absorb_iou`` > 0
+   so is an unmatched 2D box overlapping the image box of a kept LiDAR-backed object (its 3D box
+   projected into that camera) by at least that IoU, tested before lifting.
 
 Order of the objects (and their ids): matched, then LiDAR-only, then camera-only. Frames: the
 inputs are in the lidar frame (3D) and pixels (2D); the twin is in the world frame.
@@ -37,7 +39,8 @@ from roadside.fusion.config import FusionConfig
 from roadside.fusion.detections import CameraDetections, LidarDetections, LidarDetectionsLike
 from roadside.fusion.lift import lift_to_road, merge_across_cameras
 from roadside.fusion.sensors import SensorGeometry
-from roadside.geometry import transform_boxes
+from roadside.evaluate.iou import iou_2d
+from roadside.geometry import box_corners, boxes_to_image_2d, transform_boxes, transform_points
 from roadside.kitti.labels import VEHICLE_TYPES
 from roadside.twin.state import TwinState, concat_objects
 
@@ -101,6 +104,34 @@ def _camera_only(cameras: Sequence[CameraDetections], unmatched: Sequence[np.nda
         "scores": scores[idx], "lidar_scores": np.full(len(idx), np.nan), "camera_scores": scores[idx],
         "cameras": cams[idx], "bbox": bbox, "lidar_index": np.full(len(idx), -1), "camera_index": rows[idx],
     }
+
+
+def projected_bboxes(boxes_lidar: np.ndarray, camera) -> tuple[np.ndarray, np.ndarray]:
+    """Image boxes of 3D boxes in camera K (Eqs. 1-4: the 8 corners projected, not clipped to the image).
+
+    Args:
+        boxes_lidar: ``(N, 7)`` ``(x, y, z, l, w, h, yaw)`` lidar frame (metres, radians).
+        camera: :class:`~roadside.fusion.sensors.CameraGeometry` of camera K.
+
+    Returns:
+        ``bbox`` ``(N, 4)`` ``(left, top, right, bottom)`` pixels and ``in_front`` ``(N,)`` bool
+        (False: the box is wholly behind the camera and its ``bbox`` is zeros).
+    """
+    boxes = np.asarray(boxes_lidar, dtype=np.float64).reshape(-1, 7)
+    corners = transform_points(camera.lidar_to_camera, box_corners(boxes))
+    big = 1e9  # no clipping: both boxes are compared as projected
+    bbox, _, in_front = boxes_to_image_2d(corners, camera.intrinsics, big, big)
+    return bbox, in_front
+
+
+def _absorbed_by_image_overlap(bbox: np.ndarray, kept_lidar: np.ndarray, camera, min_iou: float) -> np.ndarray:
+    """``(M,)`` bool: 2D boxes ``bbox`` ``(M, 4)`` whose IoU with a kept LiDAR box's image box is >= ``min_iou``."""
+    if not len(bbox) or not len(kept_lidar):
+        return np.zeros(len(bbox), dtype=bool)
+    projected, in_front = projected_bboxes(kept_lidar, camera)
+    if not in_front.any():
+        return np.zeros(len(bbox), dtype=bool)
+    return iou_2d(bbox, projected[in_front]).max(axis=1) >= min_iou
 
 
 def fuse_frame(
@@ -174,6 +205,10 @@ def fuse_frame(
         })
     # 4-5: unmatched camera boxes above threshold, lifted, merged across cameras, absorbed
     unmatched = [rows[~used] for rows, used in zip(cam_rows, cam_used)]
+    if config.absorb_iou > 0:
+        kept = l_boxes[np.concatenate([mi, li])]
+        unmatched = [rows[~_absorbed_by_image_overlap(cameras[k].bbox[rows], kept, geometry.cameras[k], config.absorb_iou)]
+                     for k, rows in enumerate(unmatched)]
     anchors = np.concatenate([p["boxes"][:, :2] for p in parts]) if parts else np.zeros((0, 2))
     camera_only = _camera_only(cameras, unmatched, anchors, geometry, config)
     if camera_only is not None:

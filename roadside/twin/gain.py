@@ -25,8 +25,8 @@ objects in the band, precision over the detections in the band.
 (each ``{"lidar", "camera", "fused"}``, percent, centre criterion, whole split), the same per band
 under ``by_band``, the IoU criterion under ``bev_iou``, recall by which sensor could see the object
 under ``by_visibility``, recall of isolated and queued objects under ``by_crowding``, named
-variants of the fusion settings under ``variants`` (``paper_strict``: without our absorption of
-camera-only duplicates), and the threshold sweep under ``sweep``.
+variants of the fusion settings under ``variants`` (``paper_strict``: without our two absorptions of
+camera-only duplicates; ``all_scores``: every detection enters, down to the files' lowest score), and the threshold sweep under ``sweep``.
 
 Class-agnostic: every detection and every ground-truth object is a "vehicle" (the paper's one class).
 """
@@ -60,7 +60,8 @@ CROWDING = ("isolated", "queued")
 #: An object is ``queued`` when another object's centre lies within this distance (a car length and a gap).
 QUEUE_RADIUS_M = 8.0
 #: Variants of the fusion scored beside the configured one (settings changed from it).
-VARIANTS = {"paper_strict": {"absorb_camera_only": False}}
+VARIANTS = {"paper_strict": {"absorb_camera_only": False, "absorb_iou": 0.0},
+            "all_scores": {"min_lidar_score": 0.0, "min_camera_score": 0.0}}
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,7 @@ import pytest
 
 from roadside.config import ConfigError, load_profile
 from roadside.fusion.config import DEFAULT_SIZES, FusionConfig
-from roadside.fusion.fuse import fuse_frame, fused_score
+from roadside.fusion.fuse import fuse_frame, fused_score, projected_bboxes
 from roadside.fusion.lift import lift_to_road
 from tests.fusion.helpers import GEOM, RIG, box_on_arm, camera, image_boxes, lidar, no_camera
 
@@ -140,6 +140,31 @@ def test_camera_only_lift_next_to_a_lidar_object_is_absorbed(absorb, cameras_onl
     assert state.count("camera") == cameras_only
 
 
+@pytest.mark.parametrize("absorb_iou, cameras_only", [(0.0, 1), (0.3, 0)])
+def test_2d_box_over_a_lidar_objects_image_box_is_absorbed(absorb_iou, cameras_only):
+    # a vehicle 40 m out whose lower 55 % is hidden: its 2D box misses the projected centre, so the
+    # pair is not matched, and the box's bottom edge lifts ~13 m too far for the BEV radius
+    box = box_on_arm(2, 40.0, -1.75)
+    bbox, _ = image_boxes(box[None], 2)
+    bbox[:, 3] -= 0.55 * (bbox[:, 3] - bbox[:, 1])
+    state = fuse_frame(lidar(box[None], [0.9]), four(2, camera(bbox, [0.9])), GEOM,
+                       dataclasses.replace(CFG, absorb_iou=absorb_iou))
+    assert state.count("matched") == 0 and state.count("lidar") == 1
+    assert state.count("camera") == cameras_only
+    if cameras_only:
+        lifted = state.boxes[state.sources == "camera"][0]
+        assert np.hypot(*(lifted[:2] - state.boxes[state.sources == "lidar"][0][:2])) > CFG.merge_radius_m
+
+
+def test_projected_bboxes_are_the_label_boxes_inside_the_image():
+    boxes = np.stack([box_on_arm(2, 20.0, -1.75), box_on_arm(2, 35.0, 1.75)])
+    projected, in_front = projected_bboxes(boxes, GEOM.cameras[2])
+    labels, _ = image_boxes(boxes, 2)
+    assert in_front.all() and np.allclose(projected, labels, atol=1e-6)
+    behind, in_front = projected_bboxes(box_on_arm(0, 20.0, 0.0)[None], GEOM.cameras[2])
+    assert not in_front.any()
+
+
 def test_unmatched_of_both_kinds_are_ordered_and_numbered():
     a, b = box_on_arm(2, 20.0, -1.75), box_on_arm(0, 20.0, -1.75)
     c = box_on_arm(1, 15.0, 1.75)
@@ -157,6 +182,8 @@ def test_profile_section_and_validation():
     assert load_profile("smoke").fusion.gain.sweep_thresholds == (0.3, 0.5, 0.7)
     with pytest.raises(ConfigError, match="lidar_threshold"):
         FusionConfig(lidar_threshold=1.5)
+    with pytest.raises(ConfigError, match="absorb_iou"):
+        FusionConfig(absorb_iou=1.0)
     with pytest.raises(ConfigError, match="distinct"):
         FusionConfig(default_sizes=DEFAULT_SIZES + DEFAULT_SIZES[:1])
 
