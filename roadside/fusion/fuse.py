@@ -34,12 +34,12 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from roadside.evaluate.iou import iou_2d
 from roadside.fusion.associate import associate_camera
 from roadside.fusion.config import FusionConfig
 from roadside.fusion.detections import CameraDetections, LidarDetections, LidarDetectionsLike
 from roadside.fusion.lift import lift_to_road, merge_across_cameras
-from roadside.fusion.sensors import SensorGeometry
-from roadside.evaluate.iou import iou_2d
+from roadside.fusion.sensors import CameraGeometry, SensorGeometry
 from roadside.geometry import box_corners, boxes_to_image_2d, transform_boxes, transform_points
 from roadside.kitti.labels import VEHICLE_TYPES
 from roadside.twin.state import TwinState, concat_objects
@@ -106,7 +106,7 @@ def _camera_only(cameras: Sequence[CameraDetections], unmatched: Sequence[np.nda
     }
 
 
-def projected_bboxes(boxes_lidar: np.ndarray, camera) -> tuple[np.ndarray, np.ndarray]:
+def projected_bboxes(boxes_lidar: np.ndarray, camera: CameraGeometry) -> tuple[np.ndarray, np.ndarray]:
     """Image boxes of 3D boxes in camera K (Eqs. 1-4: the 8 corners projected, not clipped to the image).
 
     Args:
@@ -124,7 +124,7 @@ def projected_bboxes(boxes_lidar: np.ndarray, camera) -> tuple[np.ndarray, np.nd
     return bbox, in_front
 
 
-def _absorbed_by_image_overlap(bbox: np.ndarray, kept_lidar: np.ndarray, camera, min_iou: float) -> np.ndarray:
+def _absorbed_by_image_overlap(bbox: np.ndarray, kept_lidar: np.ndarray, camera: CameraGeometry, min_iou: float) -> np.ndarray:
     """``(M,)`` bool: 2D boxes ``bbox`` ``(M, 4)`` whose IoU with a kept LiDAR box's image box is >= ``min_iou``."""
     if not len(bbox) or not len(kept_lidar):
         return np.zeros(len(bbox), dtype=bool)
