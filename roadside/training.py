@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import re
 import subprocess
 import sys
 import time
@@ -106,8 +107,6 @@ def last_status(log: str | Path, width: int = 110) -> str:
     >>> last_status(p)
     'epoch 1:  20%'
     """
-    import re
-
     path = Path(log)
     if not path.is_file():
         return "(no output yet)"
