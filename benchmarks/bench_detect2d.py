@@ -29,11 +29,11 @@ import numpy as np
 import torch
 
 from roadside.config import load_profile
+from roadside.dataset.ensure import default_dataset_dir
 from roadside.detect2d.model import count_parameters, load_weights, untrained_model
 from roadside.detect2d.runtime import resolve_precision
 from roadside.detect2d.speed import Variant, standard_variants, time_variants
 from roadside.detect2d.train import profile_run_dir
-from roadside.kitti.export import default_dataset_dir
 
 
 def _images(root, cameras, width: int, height: int) -> tuple[list[np.ndarray], str]:

@@ -4,9 +4,9 @@
                                             [--modes fp32,bf16] [--onnx] [--compile] [--baseline]
 
 Sweeps: the first ``--frames`` of ``DIR``'s test split, or synthetic 64 x 390-ray sweeps of 25 vehicles
-and four corner buildings (``roadside.pillars.synthetic``; about 18,000 returns of 25,000 rays).
+and four corner buildings (``roadside.detect3d.pointpillars.synthetic``; about 18,000 returns of 25,000 rays).
 Weights: a trained ``model.pt`` (``--checkpoint``; with ``--data`` and no ``--checkpoint``, the profile's
-finished run of the variant on that dataset, ``roadside.pillars.train.default_run_dir``, when it exists), or a random initialisation with anchors of the simulation's four
+finished run of the variant on that dataset, ``roadside.detect3d.train.default_run_dir``, when it exists), or a random initialisation with anchors of the simulation's four
 vehicle sizes (then few anchors pass the score threshold and post-processing is cheap; pass
 ``--score-threshold 0`` to time NMS on the full ``pre_nms_top_k`` candidates).
 Modes: ``fp32`` (eager, BatchNorm folded), ``bf16`` (the default inference path: backbone and head in
@@ -33,12 +33,12 @@ import numpy as np
 import torch
 
 from roadside.config import load_profile
+from roadside.detect3d.pointpillars.anchors import AnchorSet
+from roadside.detect3d.pointpillars.model import PointPillars
+from roadside.detect3d.pointpillars.ops import build_pillars
+from roadside.detect3d.pointpillars.synthetic import TYPE_SIZES, corner_buildings, random_vehicle_boxes, raycast_sweep
+from roadside.detect3d.predict import PillarsDetector
 from roadside.kitti.dataset import KittiDataset
-from roadside.pillars.anchors import AnchorSet
-from roadside.pillars.model import PointPillars
-from roadside.pillars.ops import build_pillars
-from roadside.pillars.predict import PillarsDetector
-from roadside.pillars.synthetic import TYPE_SIZES, corner_buildings, random_vehicle_boxes, raycast_sweep
 
 
 def _sweeps(args) -> list[np.ndarray]:
@@ -56,7 +56,7 @@ def _sweeps(args) -> list[np.ndarray]:
 def _detector(args, infer) -> PillarsDetector:
     if args.checkpoint:
         return PillarsDetector.from_checkpoint(args.checkpoint, infer)
-    variant = load_profile(args.profile).pillars.variant(args.variant)
+    variant = load_profile(args.profile).detect3d.variant(args.variant)
     anchors = AnchorSet(tuple(TYPE_SIZES), np.array(list(TYPE_SIZES.values())), -3.17,
                         np.asarray(variant.anchors.rotations_rad))
     torch.manual_seed(args.seed)
@@ -129,11 +129,11 @@ def _time_mode(det: PillarsDetector, sweeps, warmup: int, network=None) -> dict:
 
 def _time_training(args, sweeps) -> dict:
     """Seconds per training frame: forward, loss and backward and an AdamW step on random targets."""
-    from roadside.pillars.anchors import anchor_grid
-    from roadside.pillars.loss import pointpillars_loss
+    from roadside.detect3d.pointpillars.anchors import anchor_grid
+    from roadside.detect3d.pointpillars.loss import pointpillars_loss
 
-    budget = load_profile(args.profile).pillars.train
-    det = _detector(args, load_profile(args.profile).pillars.infer)
+    budget = load_profile(args.profile).detect3d.train
+    det = _detector(args, load_profile(args.profile).detect3d.infer)
     variant, anchors = det.variant, det.anchors
     torch.manual_seed(args.seed)
     model = PointPillars(variant, anchors.num_per_cell).train().to(memory_format=torch.channels_last)
@@ -177,18 +177,18 @@ def main() -> None:
     ap.add_argument("--modes", default="fp32,bf16")
     ap.add_argument("--onnx", action="store_true")
     ap.add_argument("--compile", action="store_true")
-    ap.add_argument("--baseline", action="store_true", help="also time roadside.baseline3d on the same sweeps")
+    ap.add_argument("--baseline", action="store_true", help="also time roadside.detect3d.baseline on the same sweeps")
     ap.add_argument("--train-steps", type=int, default=0,
                     help="also time this many training steps (batch of the profile, bf16 autocast as configured)")
     ap.add_argument("--score-threshold", type=float)
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
-    infer = load_profile(args.profile).pillars.infer
+    infer = load_profile(args.profile).detect3d.infer
     if args.score_threshold is not None:
         infer = dataclasses.replace(infer, score_threshold=args.score_threshold)
     if not args.checkpoint and args.data:
-        from roadside.pillars.train import default_run_dir
+        from roadside.detect3d.train import default_run_dir
 
         found = default_run_dir(load_profile(args.profile), args.variant, args.data) / "model.pt"
         if found.is_file():
@@ -214,7 +214,7 @@ def main() -> None:
         results["compile"] = {**_time_mode(det, sweeps, args.warmup), "compile_s": round(compile_s, 1)}
         print("compile", json.dumps(results["compile"]), flush=True)
     if args.baseline:
-        from roadside.baseline3d import Baseline3dConfig, detect
+        from roadside.detect3d.baseline import Baseline3dConfig, detect
 
         cfg = Baseline3dConfig()
         ts = []

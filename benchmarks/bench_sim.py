@@ -4,7 +4,7 @@ Two measurements:
 
 1. **stages**: one scenario of the profile in this process, frame by frame, timing each stage
    (SUMO stepping, scene update, the four cameras, the LiDAR, surface samples, labels, writing).
-2. **throughput**: ``roadside.kitti.export.simulate`` end to end with ``--workers`` scenario processes,
+2. **throughput**: ``roadside.dataset.simulate.simulate`` end to end with ``--workers`` scenario processes,
    the way a dataset is really recorded (startup of the workers included and reported apart).
 
 Prints a table, then a JSON object as the last line::
@@ -27,8 +27,9 @@ from pathlib import Path
 import numpy as np
 
 from roadside.config import load_profile
+from roadside.dataset.record import record_frame
+from roadside.dataset.simulate import simulate
 from roadside.kitti.calib import calib_from_rig, format_calib
-from roadside.kitti.export import record_frame, simulate
 from roadside.sensors.suite import SensorSuite
 from roadside.sim.demand import make_scenario, write_scenario
 from roadside.sim.network import build_network

@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from roadside.config import load_profile
-from roadside.fusion.detections import read_frame_detections
+from roadside.detections.frames import read_frame_detections
 from roadside.fusion.sensors import SensorGeometry
 from roadside.kitti.dataset import KittiDataset
 from roadside.online import OnlineTwin, ReplayDetectors
@@ -66,7 +66,7 @@ def main(argv: list[str] | None = None) -> int:
     elif args.data:
         data = Path(args.data)
     else:
-        from roadside.kitti.export import ensure_dataset
+        from roadside.dataset.ensure import ensure_dataset
 
         data = ensure_dataset(profile)
     ds = KittiDataset(data)
@@ -92,14 +92,14 @@ def main(argv: list[str] | None = None) -> int:
         detect_2d, detect_3d = replay.detect_2d, replay.detect_3d
     else:
         from roadside.detect2d.predict import Detector
+        from roadside.detect3d.predict import PillarsDetector
         from roadside.online import eq8_detector
-        from roadside.pillars.predict import PillarsDetector
         from roadside.pipeline import FUSION_LIDAR_VARIANT, camera_run, lidar_run
 
         camera = Detector.from_weights(camera_run(profile, data).weights, profile.detect2d.infer)
         detect_2d = eq8_detector(camera, camera.names)
         lidar = lidar_run(profile, data)
-        detect_3d = PillarsDetector.from_checkpoint(lidar.model_path, profile.pillars.infer)
+        detect_3d = PillarsDetector.from_checkpoint(lidar.model_path, profile.detect3d.infer)
         detectors = (f"trained: {profile.detect2d.model} ({profile.detect2d.infer.precision}, imgsz "
                      f"{profile.detect2d.infer.imgsz}, 4 cameras batched) + PointPillars {FUSION_LIDAR_VARIANT}")
     twin = OnlineTwin(detect_2d, detect_3d, geometry, profile.fusion, parallel=args.parallel)

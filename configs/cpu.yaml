@@ -54,7 +54,7 @@ fusion:
 # with YOLO's hour and the simulation, so roadside360 gets 50 minutes and the paper variant (twice the
 # cells per sweep, so about 4x fewer steps) 25. train() times a few steps first and plans the steps that
 # fit (epochs is the cap); the one-cycle schedule spans exactly those steps.
-pillars:
+detect3d:
   train:
     threads: 1            # beside another job, 2 torch threads wait on each other: 7 s a step, against 1.3 s on 1
     epochs: 40

@@ -34,7 +34,7 @@ fusion:
   gain:
     sweep_thresholds: [0.3, 0.5, 0.7]   # a 3 x 3 sweep keeps the smoke notebooks fast
 # PointPillars: a couple of steps on a few frames, to exercise the path end to end (not a result).
-pillars:
+detect3d:
   train:
     epochs: 2
     batch_size: 2

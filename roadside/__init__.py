@@ -1,7 +1,47 @@
 """roadside: a digital-twin intersection from roadside LiDAR and cameras.
 
-The pipeline runs one way: simulate (SUMO + trimesh + pyrender + open3d) -> export (KITTI)
+The pipeline runs one way: simulate (SUMO + trimesh + pyrender + open3d) -> record (KITTI files)
 -> detect (YOLOv5, PointPillars) -> evaluate (KITTI AP) -> fuse (late fusion) -> twin.
+
+Module map, bottom to top. Each unit imports only from the units above it in this list
+(:data:`LAYERS`; ``tests/test_layers.py`` reads every import and fails on an upward arrow or a
+cycle), so the layering can be read from the imports:
+
+=========================  ===============================================================================
+core                       ``paths``, ``atomic`` (atomic writes), ``digest`` (file hashes), ``jsonio`` (the
+                           one metrics-JSON writer), ``taxonomy`` (road-user types), ``config/`` (every
+                           profile section as frozen dataclasses), ``geometry`` (frames, projections, boxes),
+                           ``rig`` (the pole's sensor poses), ``paper`` (the paper's numbers), ``tables``
+world                      ``sim/`` (SUMO network, demand, libsumo stepping), ``scene/`` (trimesh world, vehicles)
+file formats               ``kitti/`` (calib, labels, velodyne, meta, the dataset reader; nothing else)
+sensors                    ``sensors/`` (pyrender cameras, open3d LiDAR), ``groundtruth`` (visibility, labels)
+recording                  ``dataset/`` (scenario shards -> KITTI frames, process pool, manifest, ensure_dataset)
+evaluation                 ``evaluate/`` (IoU, matching, KITTI and COCO AP, reports)
+records                    ``detections/`` (what the stages exchange: 3D boxes, per-frame detections, twin state)
+detectors                  ``detect2d/`` (YOLO via ultralytics), ``detect3d/`` (PointPillars, classical baseline);
+                           the same job has the same module name on both sides: train, predict, speed, report
+views                      ``plots/`` (matplotlib figures of data and detections)
+fusion                     ``fusion/`` (association, camera-only lift, the fused frame)
+twin                       ``twin/`` (gain, cases, Figs. 5-6 views, animation)
+applications               ``online`` (the near-real-time loop), ``pipeline`` and ``training`` (cached stages
+                           for notebooks and ``make reproduce``), ``notebooks``, ``cli``
+=========================  ===============================================================================
 """
 
 __version__ = "0.1.0"
+
+#: Units of the package, bottom to top: a unit imports only from units before it.
+LAYERS = (
+    "roadside", "paths", "atomic", "digest", "jsonio", "taxonomy", "config", "geometry", "rig", "paper", "tables",
+    "sim", "scene",
+    "kitti",
+    "sensors", "groundtruth",
+    "dataset",
+    "evaluate",
+    "detections",
+    "detect2d", "detect3d",
+    "plots",
+    "fusion",
+    "twin",
+    "online", "pipeline", "training", "notebooks", "cli", "__main__",
+)

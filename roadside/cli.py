@@ -17,7 +17,7 @@ def _notebooks(args: argparse.Namespace) -> int:
 
 def _train(args: argparse.Namespace) -> int:
     from roadside.config import load_profile
-    from roadside.kitti.export import ensure_dataset
+    from roadside.dataset.ensure import ensure_dataset
     from roadside.paths import BUILD_DIR
     from roadside.training import run_lane, train_all
 
@@ -32,7 +32,7 @@ def _train(args: argparse.Namespace) -> int:
 
 def _simulate(args: argparse.Namespace) -> int:
     from roadside.config import load_profile
-    from roadside.kitti.export import simulate
+    from roadside.dataset.simulate import simulate
 
     manifest = simulate(load_profile(args.profile), args.out, frames=args.frames, seed=args.seed, workers=args.workers)
     print(f"wrote {manifest}")
@@ -43,7 +43,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     import dataclasses
 
     from roadside.config import ConfigError, load_profile
-    from roadside.evaluate.config import EvalConfig
+    from roadside.config.evaluate import EvalConfig
     from roadside.evaluate.evaluator import evaluate_dataset
     from roadside.evaluate.report import format_table, plot_pr_curves, write_json
     from roadside.kitti.errors import KittiFormatError
@@ -78,8 +78,8 @@ def _train2d(args: argparse.Namespace) -> int:
     import json
 
     from roadside.config import load_profile
+    from roadside.dataset.ensure import default_dataset_dir
     from roadside.detect2d.train import RunConfigMismatch, profile_run_dir, train
-    from roadside.kitti.export import default_dataset_dir
 
     profile = load_profile(args.profile)
     cfg = profile.detect2d
@@ -99,9 +99,9 @@ def _predict2d(args: argparse.Namespace) -> int:
     import dataclasses
 
     from roadside.config import load_profile
+    from roadside.dataset.ensure import default_dataset_dir
     from roadside.detect2d.predict import Detector, predict_dataset
     from roadside.detect2d.train import profile_run_dir
-    from roadside.kitti.export import default_dataset_dir
 
     profile = load_profile(args.profile)
     cfg = profile.detect2d
@@ -123,8 +123,8 @@ def _predict2d(args: argparse.Namespace) -> int:
 
 def _fuse(args: argparse.Namespace) -> int:
     from roadside.config import load_profile
+    from roadside.detections.state import write_states
     from roadside.twin.gain import measure_gain_dataset, write_gain
-    from roadside.twin.state import write_states
 
     profile = load_profile(args.profile)
     report = measure_gain_dataset(args.data, args.pred, args.split, profile, lidar_root=args.lidar_pred,
@@ -150,8 +150,8 @@ def _train3d(args: argparse.Namespace) -> int:
     import torch
 
     from roadside.config import load_profile
-    from roadside.kitti.export import default_dataset_dir
-    from roadside.pillars.train import default_run_dir, train
+    from roadside.dataset.ensure import default_dataset_dir
+    from roadside.detect3d.train import default_run_dir, train
 
     profile = load_profile(args.profile)
     if args.threads:
@@ -173,23 +173,23 @@ def _predict3d(args: argparse.Namespace) -> int:
     import torch
 
     from roadside.config import load_profile
-    from roadside.detections3d import predict_split
+    from roadside.detect3d.predict import predict_split
 
     if args.threads:
         torch.set_num_threads(args.threads)
     profile = load_profile(args.profile)
     data = Path(args.data)
     if args.baseline:
-        from roadside.baseline3d import Baseline3dConfig, detect
+        from roadside.detect3d.baseline import Baseline3dConfig, detect
 
         detector = functools.partial(detect, config=Baseline3dConfig(road_z=-profile.rig.height_m))
         out = Path(args.out) if args.out else _baseline_dir(args.profile) / f"pred_{args.split}"
     else:
-        from roadside.pillars.predict import PillarsDetector
-        from roadside.pillars.train import default_run_dir
+        from roadside.detect3d.predict import PillarsDetector
+        from roadside.detect3d.train import default_run_dir
 
         model = Path(args.model) if args.model else default_run_dir(profile, args.variant, data) / "model.pt"
-        detector = PillarsDetector.from_checkpoint(model, profile.pillars.infer, device=args.device)
+        detector = PillarsDetector.from_checkpoint(model, profile.detect3d.infer, device=args.device)
         out = Path(args.out) if args.out else model.parent / f"pred_{args.split}"
     files = predict_split(detector, data, args.split, out, progress=not args.no_progress, resume=args.resume)
     print(f"predict3d: {len(files)} prediction files (16 columns) -> {out / 'label_velo'}")
@@ -281,7 +281,7 @@ def build_parser() -> argparse.ArgumentParser:
     fu.add_argument("--missing-as-empty", action="store_true", help="a missing prediction file means no detections")
     fu.set_defaults(func=_fuse)
 
-    from roadside.pillars.config import VARIANTS
+    from roadside.config.detect3d import VARIANTS
 
     t3 = sub.add_parser("train3d", help="train PointPillars (a variant under a profile's budget), resumable")
     t3.add_argument("--profile", default="cpu", help="profile name (configs/NAME.yaml) or YAML path: the budget")
@@ -301,11 +301,11 @@ def build_parser() -> argparse.ArgumentParser:
     which.add_argument("--model", help="model.pt of a train3d run")
     which.add_argument("--variant", choices=VARIANTS,
                        help="the model of train3d's default run of this variant under --profile on --data")
-    which.add_argument("--baseline", action="store_true", help="the classical detector (roadside.baseline3d)")
+    which.add_argument("--baseline", action="store_true", help="the classical detector (roadside.detect3d.baseline)")
     p3.add_argument("--data", required=True, help="dataset folder")
     p3.add_argument("--split", default="test", choices=("train", "val", "test"))
     p3.add_argument("--out", help="prediction folder, files go to OUT/label_velo/ (default: <run>/pred_<split>)")
-    p3.add_argument("--profile", default="cpu", help="profile whose pillars.infer settings (and rig height) to use")
+    p3.add_argument("--profile", default="cpu", help="profile whose detect3d.infer settings (and rig height) to use")
     p3.add_argument("--device", default="cpu")
     p3.add_argument("--threads", type=int, default=0)
     p3.add_argument("--resume", action="store_true", help="skip frames whose file exists")
@@ -316,9 +316,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     from roadside.config import ConfigError
+    from roadside.dataset.manifest import ExportError
+    from roadside.detections.state import TwinStateError
     from roadside.kitti.errors import KittiFormatError
-    from roadside.kitti.export import ExportError
-    from roadside.twin.state import TwinStateError
 
     args = build_parser().parse_args(argv)
     try:

@@ -345,3 +345,22 @@ def image_to_ground(
     valid = (np.abs(dz) >= 1e-12) & (t > 0)
     points = origin + t[..., None] * rays
     return np.where(valid[..., None], points, np.nan), valid
+
+
+def points_in_boxes(points: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    """``(N,)`` bool: which of ``(N, >=3)`` points lie inside any of ``(M, 7)`` boxes (lidar frame, metres).
+
+    >>> pts = np.array([[10.0, 0.0, -2.4], [10.0, 1.5, -2.4], [12.0, 0.0, -2.4]])
+    >>> points_in_boxes(pts, np.array([[10.0, 0.0, -2.4, 4.5, 1.8, 1.5, np.pi / 2]])).tolist()
+    [True, True, False]
+    """
+    p = np.asarray(points, dtype=np.float64)[:, :3]
+    inside = np.zeros(p.shape[0], dtype=bool)
+    for x, y, z, l, w, h, yaw in np.asarray(boxes, dtype=np.float64).reshape(-1, 7):
+        d = p - (x, y, z)
+        near = np.flatnonzero(np.abs(d[:, 2]) <= h / 2)
+        c, s = np.cos(yaw), np.sin(yaw)
+        u = c * d[near, 0] + s * d[near, 1]
+        v = -s * d[near, 0] + c * d[near, 1]
+        inside[near[(np.abs(u) <= l / 2) & (np.abs(v) <= w / 2)]] = True
+    return inside

@@ -33,6 +33,7 @@ from roadside.kitti.labels import KittiLabels
 from roadside.rig import camera_to_world, world_to_lidar
 from roadside.sim.state import VehicleStates
 
+
 @dataclass(frozen=True)
 class CameraTruth:
     """The vehicles camera K sees, as indices into the frame's vehicles.

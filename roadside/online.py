@@ -3,11 +3,11 @@
 :class:`OnlineTwin` is written against two small protocols, so any detector fits:
 
 * a 2D detector (:class:`Detector2D`): the list of K camera images -> one
-  :class:`~roadside.fusion.detections.CameraDetections` per image. A detector returning the paper's
+  :class:`~roadside.detections.frames.CameraDetections` per image. A detector returning the paper's
   Eq. (8) rows (``[x, y, l, w, c, s]`` per box, as ``roadside.detect2d`` does) is adapted with
   :func:`eq8_detector`;
 * a 3D detector (:class:`Detector3D`): the ``(P, 4)`` sweep -> an object with ``boxes`` ``(N, 7)``
-  (lidar frame), ``scores`` ``(N,)`` and ``types`` ``(N,)`` (``roadside.detections3d.Detections3D``, which
+  (lidar frame), ``scores`` ``(N,)`` and ``types`` ``(N,)`` (``roadside.detections.boxes3d.Detections3D``, which
   every LiDAR detector returns, PointPillars and the classical baseline, is one).
 
 Each :meth:`OnlineTwin.update` times its stages (``detect2d``, ``detect3d``, ``fusion``, and
@@ -29,11 +29,11 @@ from typing import Protocol
 
 import numpy as np
 
-from roadside.fusion.config import FusionConfig
-from roadside.fusion.detections import CameraDetections, FrameDetections, LidarDetections, LidarDetectionsLike
+from roadside.config.fusion import FusionConfig
+from roadside.detections.frames import CameraDetections, FrameDetections, LidarDetections, LidarDetectionsLike
+from roadside.detections.state import TwinState
 from roadside.fusion.fuse import fuse_frame
 from roadside.fusion.sensors import SensorGeometry
-from roadside.twin.state import TwinState
 
 STAGES = ("detect2d", "detect3d", "fusion", "total")
 

@@ -12,6 +12,14 @@ from __future__ import annotations
 from pathlib import Path
 
 from roadside.config import Profile
+from roadside.detect2d.report import predict_split, prediction_dir
+from roadside.detect2d.train import profile_run_dir, train
+from roadside.detect3d.predict import (
+    PillarsDetector,
+    cached_predictions,
+    pillars_prediction_dir,
+)
+from roadside.detect3d.train import ensure_trained
 
 #: The PointPillars variant that feeds the fusion: the one covering the whole intersection.
 FUSION_LIDAR_VARIANT = "roadside360"
@@ -19,14 +27,12 @@ FUSION_LIDAR_VARIANT = "roadside360"
 
 def camera_run(profile: Profile, data_root: str | Path):
     """The profile's trained camera detector (``detect2d.train.TrainResult``): trained, resumed or returned."""
-    from roadside.detect2d.train import profile_run_dir, train
 
     return train(profile.detect2d, data_root, profile_run_dir(profile.detect2d, data_root))
 
 
 def camera_predictions(profile: Profile, data_root: str | Path, split: str = "test", progress: bool = True) -> Path:
     """Folder with ``label_K/ID.txt`` for every frame of ``split``: the camera detector's predictions."""
-    from roadside.detect2d.report import prediction_dir, predict_split
 
     run = camera_run(profile, data_root)
     infer = profile.detect2d.infer
@@ -35,8 +41,7 @@ def camera_predictions(profile: Profile, data_root: str | Path, split: str = "te
 
 
 def lidar_run(profile: Profile, data_root: str | Path, variant: str = FUSION_LIDAR_VARIANT, progress: bool = True):
-    """The profile's trained PointPillars of ``variant`` (``pillars.train.TrainResult``)."""
-    from roadside.pillars.train import ensure_trained
+    """The profile's trained PointPillars of ``variant`` (``detect3d.train.TrainResult``)."""
 
     return ensure_trained(profile, variant, data_root, progress=progress)
 
@@ -44,10 +49,8 @@ def lidar_run(profile: Profile, data_root: str | Path, variant: str = FUSION_LID
 def lidar_predictions(profile: Profile, data_root: str | Path, split: str = "test", variant: str = FUSION_LIDAR_VARIANT,
                       progress: bool = True) -> Path:
     """Folder with ``label_velo/ID.txt`` for every frame of ``split``: PointPillars' predictions."""
-    from roadside.pillars.predict import PillarsDetector
-    from roadside.results3d import cached_predictions, pillars_prediction_dir
 
     run = lidar_run(profile, data_root, variant, progress)
-    out = pillars_prediction_dir(run.model_path, profile.pillars.infer, split)
-    detector = PillarsDetector.from_checkpoint(run.model_path, profile.pillars.infer)
+    out = pillars_prediction_dir(run.model_path, profile.detect3d.infer, split)
+    detector = PillarsDetector.from_checkpoint(run.model_path, profile.detect3d.infer)
     return cached_predictions(detector, data_root, split, out, progress=progress)

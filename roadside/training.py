@@ -6,7 +6,7 @@ then its ``paper`` variant. On a 2-core CPU each lane gets one core and they run
 neither network keeps two threads busy (two torch threads beside another job wait on each other at
 every op), so two one-thread lanes finish the stage in about the time of the longer lane instead of
 the sum of both. Every run is keyed by its configuration and data (``detect2d.train.profile_run_dir``,
-``pillars.train.default_run_dir``) and resumes, so an interrupted stage picks up where it stopped
+``detect3d.train.default_run_dir``) and resumes, so an interrupted stage picks up where it stopped
 and a finished one returns at once; notebooks 03-07 then find the same runs through
 :mod:`roadside.pipeline`.
 
@@ -27,6 +27,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from roadside.config import Profile
+from roadside.detect2d.train import profile_run_dir, train
+from roadside.detect3d.train import ensure_trained
 
 #: The lanes in the order they are listed; each trains its runs one after the other.
 LANES = ("camera", "lidar")
@@ -47,7 +49,6 @@ class LaneRun:
 def camera_lane(profile: Profile, data_root: str | Path, threads: int = 0) -> list[LaneRun]:
     """Train (or return) the profile's camera detector, then each Table 3 model, on ``threads`` CPU
     threads (0: every core; not part of a run's key)."""
-    from roadside.detect2d.train import profile_run_dir, train
 
     cfg = profile.detect2d
     configs = [cfg] + [cfg.variant(m) for m in cfg.compare.models]
@@ -65,12 +66,11 @@ def camera_lane(profile: Profile, data_root: str | Path, threads: int = 0) -> li
 def lidar_lane(profile: Profile, data_root: str | Path, threads: int = 0,
                variants: tuple[str, ...] = LIDAR_VARIANTS) -> list[LaneRun]:
     """Train (or return) PointPillars for each of ``variants`` under the profile's budget, on
-    ``threads`` CPU threads (0: the profile's ``pillars.train.threads``)."""
-    from roadside.pillars.train import ensure_trained
+    ``threads`` CPU threads (0: the profile's ``detect3d.train.threads``)."""
 
     if threads:
-        profile = dataclasses.replace(profile, pillars=dataclasses.replace(
-            profile.pillars, train=dataclasses.replace(profile.pillars.train, threads=threads)))
+        profile = dataclasses.replace(profile, detect3d=dataclasses.replace(
+            profile.detect3d, train=dataclasses.replace(profile.detect3d.train, threads=threads)))
     done = []
     for variant in variants:
         result = ensure_trained(profile, variant, data_root)

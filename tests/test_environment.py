@@ -1,8 +1,8 @@
 """pyproject.toml, environment.yml and requirements.lock name the same pinned packages."""
 
 import re
-import tomllib
 
+import tomllib
 import yaml
 
 from roadside.paths import ROOT

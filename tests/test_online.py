@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 
 from roadside.config import RigConfig
-from roadside.fusion.config import FusionConfig
-from roadside.fusion.detections import CameraDetections
+from roadside.config.fusion import FusionConfig
+from roadside.detections.frames import CameraDetections
 from roadside.fusion.fuse import fuse_frame
 from roadside.fusion.sensors import SensorGeometry
 from roadside.kitti.dataset import KittiDataset

@@ -1,7 +1,7 @@
 import pytest
 
 from roadside.config import load_profile
-from roadside.training import LANES, last_status, lane_threads, run_lane, train_all
+from roadside.training import LANES, lane_threads, last_status, run_lane, train_all
 
 
 def test_lanes_split_the_cores():

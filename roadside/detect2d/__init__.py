@@ -3,7 +3,7 @@
 Modules, one job each:
 
 - :mod:`~roadside.detect2d.offline`  ultralytics' offline mode, set up once before it is imported
-- :mod:`~roadside.detect2d.config`   the ``detect2d`` profile section (Table 5 defaults)
+- :mod:`~roadside.config.detect2d`   the ``detect2d`` profile section (Table 5 defaults)
 - :mod:`~roadside.detect2d.dataset`  our KITTI tree as an ultralytics dataset view (symlinks, no copies)
 - :mod:`~roadside.detect2d.model`    the network from its YAML; weights-only checkpoints
 - :mod:`~roadside.detect2d.train`    resumable training, curve CSV, our checkpoints

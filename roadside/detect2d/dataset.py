@@ -39,7 +39,7 @@ import numpy as np
 import yaml
 
 from roadside.atomic import write_text_atomic
-from roadside.detect2d.config import Detect2DConfig
+from roadside.config.detect2d import Detect2DConfig
 from roadside.kitti.dataset import SPLITS, KittiDataset
 from roadside.kitti.errors import KittiFormatError
 from roadside.kitti.labels import KittiLabels
@@ -162,8 +162,8 @@ def frame_step(cfg: Detect2DConfig, split: str) -> int:
     """Every how many frames of ``split`` the view takes: ``cfg.train.frame_step`` for ``train``,
     ``val_frame_step`` for ``val``, 1 for ``test`` (the held-out split is always whole).
 
-    >>> from roadside.detect2d.config import TrainConfig
-    >>> c = Detect2DConfig(train=TrainConfig(frame_step=2, val_frame_step=4))
+    >>> from roadside.config.detect2d import Train2DConfig
+    >>> c = Detect2DConfig(train=Train2DConfig(frame_step=2, val_frame_step=4))
     >>> [frame_step(c, s) for s in ("train", "val", "test")]
     [2, 4, 1]
     """

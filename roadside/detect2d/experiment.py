@@ -15,7 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from roadside.detect2d.config import Detect2DConfig
+from roadside.config.detect2d import Detect2DConfig
+from roadside.config.evaluate import EvalConfig
+from roadside.detect2d.model import count_parameters, load_weights
 from roadside.detect2d.report import (
     ap_by_height,
     detector_metrics,
@@ -26,8 +28,9 @@ from roadside.detect2d.report import (
     write_metrics,
 )
 from roadside.detect2d.train import TrainResult, profile_run_dir, train
-from roadside.evaluate.config import EvalConfig
 from roadside.evaluate.evaluator import Evaluation
+from roadside.kitti.dataset import KittiDataset
+from roadside.tables import save_table
 
 #: Family of each model name prefix, for tables.
 FAMILIES = {"yolov5": "YOLOv5 (ultralytics v5u: anchor-free head)", "yolov8": "YOLOv8", "yolo11": "YOLO11",
@@ -63,7 +66,6 @@ def evaluate_run(result: TrainResult, cfg: Detect2DConfig, dataset_root: str | P
 
 def speed_images(dataset_root: str | Path, split: str = "test", cameras: Sequence[int] = (0, 1, 2, 3)) -> list[np.ndarray]:
     """The camera images of the first frame of ``split`` (the input of the speed measurements)."""
-    from roadside.kitti.dataset import KittiDataset
 
     ds = KittiDataset(dataset_root)
     frame = ds.frame_ids(split)[0]
@@ -95,7 +97,6 @@ def detector_report(cfg: Detect2DConfig, dataset_root: str | Path, metrics_dir: 
                     split: str = "test", config: EvalConfig = EvalConfig(), speed_repeats: int = 8,
                     progress: bool = True) -> DetectorReport:
     """Train (or reuse) the profile's detector, score it on ``split`` and write ``metrics_dir/detect2d.json``."""
-    from roadside.detect2d.model import count_parameters, load_weights
 
     result = train_detector(cfg, dataset_root)
     pred, ev = evaluate_run(result, cfg, dataset_root, split, config, progress)
@@ -123,8 +124,6 @@ def table3_row(cfg: Detect2DConfig, dataset_root: str | Path, split: str = "test
     """Train (or reuse) one Table 3 variant and measure its row (see :data:`TABLE3_COLUMNS`)."""
     from ultralytics.utils.torch_utils import get_flops
 
-    from roadside.detect2d.model import count_parameters, load_weights
-
     result = train_detector(cfg, dataset_root)
     _, ev = evaluate_run(result, cfg, dataset_root, split, config, progress)
     numbers = speed(result.weights, cfg.infer, speed_images(dataset_root, split, cfg.cameras), repeats=speed_repeats)
@@ -142,7 +141,6 @@ def table3(cfg: Detect2DConfig, dataset_root: str | Path, tables_dir: str | Path
            config: EvalConfig = EvalConfig(), speed_repeats: int = 5, progress: bool = True) -> list[dict]:
     """Table 3 remade on our data: every model of ``cfg.compare`` under one budget, saved as
     ``tables_dir/table3_detectors.{csv,md}`` (:func:`roadside.tables.save_table`); returns the rows."""
-    from roadside.tables import save_table
 
     rows = [table3_row(c, dataset_root, split, config, speed_repeats, progress) for c in table3_configs(cfg)]
     budget = (f"{cfg.compare.time_hours:g} h each" if cfg.compare.time_hours > 0 else f"{cfg.compare.epochs} epochs each")

@@ -28,8 +28,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from roadside.config.detect2d import Detect2DConfig, Infer2DConfig
 from roadside.detect2d import offline
-from roadside.detect2d.config import Detect2DConfig, InferConfig
 from roadside.detect2d.model import LoadedModel, load_weights, untrained_model
 from roadside.detect2d.runtime import OnnxRunner, TorchRunner, make_runner
 from roadside.kitti.dataset import KittiDataset
@@ -114,7 +114,7 @@ def rows_to_xyxy(rows: np.ndarray) -> np.ndarray:
     return np.concatenate([rows[:, :2] - half, rows[:, :2] + half], axis=-1)
 
 
-def postprocess(raw: torch.Tensor, placements: Sequence[Letterbox], infer: InferConfig, num_classes: int) -> list[np.ndarray]:
+def postprocess(raw: torch.Tensor, placements: Sequence[Letterbox], infer: Infer2DConfig, num_classes: int) -> list[np.ndarray]:
     """NMS on the raw head output ``(B, 4 + nc, A)`` and Eq. (8) rows in each original image's pixels."""
     offline.setup()
     import torchvision  # noqa: F401  ultralytics uses torchvision's C++ NMS only once torchvision is imported
@@ -140,19 +140,19 @@ class Detector:
         onnx_cache: folder for the ONNX export (``backend="onnx"``; default a temporary folder), which is
             named by a digest of the weights, so a cached export is never stale.
 
-    >>> from roadside.detect2d.config import Detect2DConfig
-    >>> det = Detector.untrained(Detect2DConfig(model="yolov5n"), InferConfig(imgsz=64, conf=0.5))
+    >>> from roadside.config.detect2d import Detect2DConfig
+    >>> det = Detector.untrained(Detect2DConfig(model="yolov5n"), Infer2DConfig(imgsz=64, conf=0.5))
     >>> [r.shape for r in det([np.zeros((48, 64, 3), np.uint8)] * 2)]
     [(0, 6), (0, 6)]
     """
 
-    def __init__(self, model: LoadedModel, infer: InferConfig, onnx_cache: str | Path | None = None):
+    def __init__(self, model: LoadedModel, infer: Infer2DConfig, onnx_cache: str | Path | None = None):
         self.model = model
         self.infer = infer
         self.runner: TorchRunner | OnnxRunner = make_runner(model, infer, onnx_cache)
 
     @classmethod
-    def from_weights(cls, path: str | Path, infer: InferConfig, onnx_cache: str | Path | None = None) -> "Detector":
+    def from_weights(cls, path: str | Path, infer: Infer2DConfig, onnx_cache: str | Path | None = None) -> "Detector":
         """A detector from a weights-only checkpoint (``detector_best.pt`` of a run).
 
         The ONNX export (``backend="onnx"``) is cached in ``onnx/`` beside the weights unless ``onnx_cache`` is given.
@@ -161,7 +161,7 @@ class Detector:
         return cls(load_weights(path), infer, onnx_cache if onnx_cache is not None else path.parent / "onnx")
 
     @classmethod
-    def untrained(cls, cfg: Detect2DConfig, infer: InferConfig | None = None) -> "Detector":
+    def untrained(cls, cfg: Detect2DConfig, infer: Infer2DConfig | None = None) -> "Detector":
         """A detector of ``cfg``'s architecture with random weights (for speed only: it detects nothing)."""
         return cls(untrained_model(cfg.model_yaml, cfg.class_names), infer or cfg.infer)
 

@@ -22,10 +22,23 @@ from pathlib import Path
 import numpy as np
 
 from roadside.atomic import write_text_atomic
-from roadside.detect2d.config import Detect2DConfig, InferConfig
+from roadside.config import fingerprint
+from roadside.config.detect2d import Detect2DConfig, Infer2DConfig
+from roadside.config.evaluate import EvalConfig
+from roadside.detect2d.model import load_weights
+from roadside.detect2d.predict import Detector, predict_dataset
+from roadside.detect2d.runtime import resolve_precision
+from roadside.detect2d.speed import Variant, time_variant
 from roadside.digest import file_sha256
-from roadside.evaluate.config import EvalConfig
-from roadside.evaluate.evaluator import Evaluation
+from roadside.evaluate.coco_ap import coco_ap
+from roadside.evaluate.evaluator import (
+    Evaluation,
+    evaluate,
+    label_folder,
+    read_predictions,
+)
+from roadside.kitti.dataset import KittiDataset
+from roadside.paper import RESULTS
 
 #: Ground-truth box height bands (pixels, ``[low, high)``) of :func:`ap_by_height`.
 HEIGHT_BANDS_PX: tuple[tuple[float, float], ...] = ((0.0, 10.0), (10.0, 25.0), (25.0, 40.0), (40.0, math.inf))
@@ -45,18 +58,16 @@ def weights_digest(path: str | Path) -> str:
     return file_sha256(path, 12)
 
 
-def prediction_dir(run_dir: str | Path, weights: str | Path, infer: InferConfig, split: str) -> Path:
+def prediction_dir(run_dir: str | Path, weights: str | Path, infer: Infer2DConfig, split: str) -> Path:
     """``RUN/pred/<split>-<digest of the weights and the inference settings>``."""
-    from roadside.config import fingerprint
 
     key = fingerprint({"weights": weights_digest(weights), "infer": infer})
     return Path(run_dir) / "pred" / f"{split}-{key}"
 
 
-def predict_split(weights: str | Path, dataset_root: str | Path, split: str, pred_dir: str | Path, infer: InferConfig,
+def predict_split(weights: str | Path, dataset_root: str | Path, split: str, pred_dir: str | Path, infer: Infer2DConfig,
                   cameras: Sequence[int] = (0, 1, 2, 3), progress: bool = True) -> Path:
     """Write ``pred_dir/label_K/ID.txt`` for every frame of ``split`` (resumes: frames already written are skipped)."""
-    from roadside.detect2d.predict import Detector, predict_dataset
 
     pred_dir = Path(pred_dir)
     detector = Detector.from_weights(weights, infer)
@@ -65,8 +76,6 @@ def predict_split(weights: str | Path, dataset_root: str | Path, split: str, pre
 
 
 def _frames(dataset_root: str | Path, pred_root: str | Path, split: str, cameras: Sequence[int]):
-    from roadside.evaluate.evaluator import label_folder, read_predictions
-    from roadside.kitti.dataset import KittiDataset
 
     ds = KittiDataset(dataset_root)
     ids = ds.frame_ids(split)
@@ -87,7 +96,6 @@ def evaluate_cameras(dataset_root: str | Path, pred_root: str | Path, split: str
     Every camera image of the split is one frame of :func:`~roadside.evaluate.evaluator.evaluate`
     (KITTI difficulty from ``label_K``); ``source`` names the folders, split and cameras.
     """
-    from roadside.evaluate.evaluator import evaluate
 
     gt, pred, _ = _frames(dataset_root, pred_root, split, cameras)
     ev = evaluate(gt, pred, "2d", difficulty="kitti", config=config)
@@ -108,7 +116,6 @@ def ap_by_height(dataset_root: str | Path, pred_root: str | Path, split: str, cf
         one dict per band: ``band``, ``num_gt``, ``ap50``, ``ap50_95`` (percent), ``max_recall50``
         (percent of the band's vehicles found at IoU 0.5 by any kept detection).
     """
-    from roadside.evaluate.coco_ap import coco_ap
 
     gt, pred, _ = _frames(dataset_root, pred_root, split, cfg.cameras)
     learned = [np.array([cfg.class_of_type(str(t)) is not None for t in g.type], dtype=bool) for g in gt]
@@ -126,12 +133,9 @@ def ap_by_height(dataset_root: str | Path, pred_root: str | Path, split: str, cf
     return rows
 
 
-def speed(weights: str | Path, infer: InferConfig, images: Sequence[np.ndarray], repeats: int = 8) -> dict:
+def speed(weights: str | Path, infer: Infer2DConfig, images: Sequence[np.ndarray], repeats: int = 8) -> dict:
     """Frames per second on this CPU with the profile's inference settings: one image per call, and
     the four cameras of a frame as one batch (:func:`roadside.detect2d.speed.time_variant`)."""
-    from roadside.detect2d.model import load_weights
-    from roadside.detect2d.runtime import resolve_precision
-    from roadside.detect2d.speed import Variant, time_variant
 
     model = load_weights(weights)
     precision = resolve_precision(infer.precision)
@@ -214,7 +218,6 @@ def showcase_frame(dataset_root: str | Path, split: str, cameras: Sequence[int] 
     """The frame of ``split`` whose cameras see the most vehicles that are both hard cases: small
     (box under ``small_px`` high, i.e. distant) or partly occluded (KITTI occlusion >= 1); ties go
     to the earlier frame. For the notebook's grid of detections."""
-    from roadside.kitti.dataset import KittiDataset
 
     ds = KittiDataset(dataset_root)
     best, best_score = None, (-1, -1)
@@ -241,7 +244,6 @@ def summary_rows(metrics: dict) -> list[dict]:
     >>> rows[0]
     {'metric': 'AP50 (COCO-style, all vehicles)', 'ours': 91.0, 'paper': '> 90 (mAP, RTX 3090, 300 epochs)'}
     """
-    from roadside.paper import RESULTS
 
     r40 = metrics.get("kitti_ap_r40") or {}
     paper_map = f"> {RESULTS['yolov5_map_percent']:g} (mAP, RTX 3090, 300 epochs)"

@@ -21,7 +21,7 @@ import numpy as np
 import torch
 
 from roadside.atomic import write_with
-from roadside.detect2d.config import InferConfig
+from roadside.config.detect2d import Infer2DConfig
 from roadside.detect2d.model import LoadedModel
 
 
@@ -32,7 +32,7 @@ def cpu_has_amx() -> bool:
 
 
 def resolve_precision(precision: str) -> str:
-    """``fp32`` or ``bf16`` for an :class:`InferConfig` precision (``auto``: bf16 where the CPU has AMX).
+    """``fp32`` or ``bf16`` for an :class:`Infer2DConfig` precision (``auto``: bf16 where the CPU has AMX).
 
     >>> resolve_precision("fp32")
     'fp32'
@@ -166,8 +166,8 @@ class OnnxRunner:
         return torch.from_numpy(out)
 
 
-def make_runner(model: LoadedModel, infer: InferConfig, cache_dir: str | Path | None = None) -> TorchRunner | OnnxRunner:
-    """The runner an :class:`InferConfig` asks for (sets the torch thread count if ``infer.threads`` > 0)."""
+def make_runner(model: LoadedModel, infer: Infer2DConfig, cache_dir: str | Path | None = None) -> TorchRunner | OnnxRunner:
+    """The runner an :class:`Infer2DConfig` asks for (sets the torch thread count if ``infer.threads`` > 0)."""
     if infer.threads > 0:
         torch.set_num_threads(infer.threads)
     if infer.backend == "onnx":

@@ -16,7 +16,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import torch
 
-from roadside.detect2d.config import InferConfig
+from roadside.config.detect2d import Infer2DConfig
 from roadside.detect2d.model import LoadedModel
 from roadside.detect2d.predict import Detector, batch_input_shape, letterbox
 from roadside.detect2d.runtime import TorchRunner
@@ -28,11 +28,11 @@ class Variant:
 
     Attributes:
         name: label in tables and the benchmark JSON.
-        backend, precision, imgsz: as in :class:`~roadside.detect2d.config.InferConfig`.
+        backend, precision, imgsz: as in :class:`~roadside.config.detect2d.Infer2DConfig`.
         batch: images per call (4: the four cameras of a frame at once).
         square: letterbox to ``imgsz x imgsz`` (ultralytics' default for a single non-square
             image in older YOLOv5 code) instead of the rectangular ``imgsz`` long side.
-        threads: CPU threads (0: those of the :class:`InferConfig` passed to :func:`time_variant`).
+        threads: CPU threads (0: those of the :class:`Infer2DConfig` passed to :func:`time_variant`).
         compile: ``torch.compile`` the network (its compilation happens in the warm-up calls).
     """
 
@@ -100,14 +100,14 @@ def _square(images: Sequence[np.ndarray], imgsz: int) -> list[np.ndarray]:
     return out
 
 
-def time_variant(model: LoadedModel, infer: InferConfig, variant: Variant, images: Sequence[np.ndarray],
+def time_variant(model: LoadedModel, infer: Infer2DConfig, variant: Variant, images: Sequence[np.ndarray],
                  repeats: int = 10, warmup: int = 3, onnx_cache=None) -> Timing:
     """Median time of ``variant`` on ``images`` (cycled to fill each batch), after ``warmup`` calls.
 
     >>> import numpy as np, torch
     >>> from roadside.detect2d.model import untrained_model
     >>> m = untrained_model("yolov5n.yaml", ("vehicle",))
-    >>> t = time_variant(m, InferConfig(), Variant("tiny", imgsz=64, batch=2), [np.zeros((48, 64, 3), np.uint8)],
+    >>> t = time_variant(m, Infer2DConfig(), Variant("tiny", imgsz=64, batch=2), [np.zeros((48, 64, 3), np.uint8)],
     ...                  repeats=2, warmup=1)
     >>> t.input_shape, t.ms_per_call > 0
     ((64, 64), True)
@@ -165,7 +165,7 @@ def standard_variants(imgsz: int = 640, smaller: int = 480) -> list[Variant]:
     ]
 
 
-def time_variants(model: LoadedModel, infer: InferConfig, variants: Sequence[Variant], images: Sequence[np.ndarray],
+def time_variants(model: LoadedModel, infer: Infer2DConfig, variants: Sequence[Variant], images: Sequence[np.ndarray],
                   repeats: int = 8, onnx_cache=None, progress: bool = False) -> dict[str, dict]:
     """:func:`time_variant` of each variant, as ``{name: Timing.as_dict()}`` (what the benchmark and
     notebook 03's speed figure show). ONNX exports go to ``onnx_cache`` (default a temporary folder,

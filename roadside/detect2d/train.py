@@ -28,7 +28,7 @@ oneDNN's BF16 convolutions want. Weights, gradients and the optimiser stay FP32 
 needed for BF16); checkpoints are written in FP32 and NCHW as always.
 
 Threads: on a CPU ultralytics sets torch to ``cores - 1`` intra-op threads (one on this 2-core
-machine) for the rest of the process; :func:`train` sets ``TrainConfig.threads`` (default every
+machine) for the rest of the process; :func:`train` sets ``Train2DConfig.threads`` (default every
 core) once the trainer has picked its device, and restores the previous count when it returns. On a GPU, ultralytics' AMP self-test would download ``yolo26n.pt``; it is replaced for the
 duration of training by :func:`offline_amp_check`, which compares FP32 and autocast outputs of the
 model being trained instead.
@@ -51,11 +51,12 @@ from pathlib import Path
 import torch
 
 from roadside.atomic import write_text_atomic
-from roadside.config import to_dict
+from roadside.config import fingerprint, to_dict
+from roadside.config.detect2d import Detect2DConfig
 from roadside.detect2d import offline
-from roadside.detect2d.config import Detect2DConfig
 from roadside.detect2d.dataset import YoloView, build_yolo_view
 from roadside.detect2d.model import save_weights
+from roadside.detect2d.runtime import cpu_has_amx
 from roadside.paths import BUILD_DIR
 
 CURVE_COLUMNS = ("epoch", "epoch_s", "train_box_loss", "train_cls_loss", "train_dfl_loss", "precision", "recall",
@@ -108,7 +109,6 @@ def default_run_dir(cfg: Detect2DConfig, view: YoloView) -> Path:
     variant) that train the same model the same way on the same data share one run, and a
     changed setting or dataset gets a new folder instead of a refusal to resume.
     """
-    from roadside.config import fingerprint
 
     return BUILD_DIR / "detect2d" / "runs" / f"{cfg.model_name}-{fingerprint(run_signature(cfg, view))}"
 
@@ -119,7 +119,7 @@ def profile_run_dir(cfg: Detect2DConfig, dataset_root: str | Path, view_dir: str
 
 
 def on_cpu(device: str) -> bool:
-    """Whether a :class:`~roadside.detect2d.config.TrainConfig` device trains on the CPU (``auto`` without a GPU)."""
+    """Whether a :class:`~roadside.config.detect2d.Train2DConfig` device trains on the CPU (``auto`` without a GPU)."""
     return device == "cpu" or (device == "auto" and not torch.cuda.is_available())
 
 
@@ -129,7 +129,6 @@ def resolve_train_precision(precision: str, device: str) -> str:
     >>> resolve_train_precision("fp32", "cpu"), resolve_train_precision("bf16", "cpu")
     ('fp32', 'bf16')
     """
-    from roadside.detect2d.runtime import cpu_has_amx
 
     if precision != "auto":
         return precision

@@ -8,10 +8,7 @@ Modules, one job each:
 * :mod:`roadside.evaluate.coco_ap`: COCO-style AP50 and AP50:95 for 2D boxes.
 * :mod:`roadside.evaluate.evaluator`: ``evaluate`` (in memory) and ``evaluate_dataset`` (label folders).
 * :mod:`roadside.evaluate.report`: tables, JSON and precision-recall plots.
-* :mod:`roadside.evaluate.config`: :class:`EvalConfig`, the ``evaluate:`` section of a profile.
 
-This package imports nothing at the top level on purpose: ``roadside.config`` imports
-:mod:`roadside.evaluate.config`, so the heavier modules (which read calibrations through
-``roadside.config``) are imported from their own names, e.g.
-``from roadside.evaluate.evaluator import evaluate``.
+Its settings are :class:`roadside.config.evaluate.EvalConfig` (the ``evaluate:`` section of a
+profile). Import from the modules' own names, e.g. ``from roadside.evaluate.evaluator import evaluate``.
 """

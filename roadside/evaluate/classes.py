@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from roadside.kitti.labels import VEHICLE_TYPES
+from roadside.taxonomy import VEHICLE_TYPES
 
 
 @dataclass(frozen=True)

@@ -46,10 +46,15 @@ from typing import Literal
 
 import numpy as np
 
+from roadside.config.evaluate import EvalConfig
 from roadside.evaluate.classes import ClassSpec, evaluated_classes
 from roadside.evaluate.coco_ap import CocoAP, coco_precision
-from roadside.evaluate.config import EvalConfig
-from roadside.evaluate.iou import intersection_over_first_2d_pairs, iou_2d_pairs, iou_3d_pairs, iou_bev_pairs
+from roadside.evaluate.iou import (
+    intersection_over_first_2d_pairs,
+    iou_2d_pairs,
+    iou_3d_pairs,
+    iou_bev_pairs,
+)
 from roadside.evaluate.kitti_ap import (
     DIFFICULTIES,
     MatchTable,
@@ -65,6 +70,7 @@ from roadside.evaluate.kitti_ap import (
 )
 from roadside.evaluate.matching import frame_pairs
 from roadside.geometry import LIDAR_TO_REFERENCE_ROTATION
+from roadside.kitti.dataset import KittiDataset
 from roadside.kitti.errors import KittiFormatError
 from roadside.kitti.labels import KittiLabels, read_labels
 
@@ -611,8 +617,6 @@ def evaluate_dataset(
         :class:`Evaluation` whose ``source`` names the folders, split, label folder and region.
     """
     from tqdm import tqdm
-
-    from roadside.kitti.dataset import KittiDataset
 
     if kind not in KINDS:
         raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")

@@ -34,15 +34,15 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from roadside.config.fusion import FusionConfig
+from roadside.detections.frames import CameraDetections, LidarDetections, LidarDetectionsLike
+from roadside.detections.state import TwinState, concat_objects
 from roadside.evaluate.iou import iou_2d
 from roadside.fusion.associate import associate_camera
-from roadside.fusion.config import FusionConfig
-from roadside.fusion.detections import CameraDetections, LidarDetections, LidarDetectionsLike
 from roadside.fusion.lift import lift_to_road, merge_across_cameras
 from roadside.fusion.sensors import CameraGeometry, SensorGeometry
 from roadside.geometry import box_corners, boxes_to_image_2d, transform_boxes, transform_points
-from roadside.kitti.labels import VEHICLE_TYPES
-from roadside.twin.state import TwinState, concat_objects
+from roadside.taxonomy import VEHICLE_TYPES
 
 _VEHICLE_TYPES_LOWER = {t.lower(): t for t in VEHICLE_TYPES}
 
@@ -153,7 +153,7 @@ def fuse_frame(
         frame_id, time_s: copied into the state.
 
     Returns:
-        :class:`~roadside.twin.state.TwinState` in the world frame; ``lidar_index`` and
+        :class:`~roadside.detections.state.TwinState` in the world frame; ``lidar_index`` and
         ``camera_index`` are rows of the inputs as given.
     """
     lidar = LidarDetections.of(lidar)

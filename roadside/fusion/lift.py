@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from roadside.fusion.config import FusionConfig
+from roadside.config.fusion import FusionConfig
 from roadside.fusion.sensors import SensorGeometry
 from roadside.geometry import image_to_ground, transform_points, wrap_angle
 from roadside.sim.network import ARMS

@@ -24,8 +24,6 @@ FIELDS = ("type", "truncated", "occluded", "alpha", "left", "top", "right", "bot
 #: ``h w l`` of a 2D-only detection (KITTI's devkit convention: ``-1 -1 -1``, location ``-1000`` x 3,
 #: ``rotation_y`` and ``alpha`` ``-10``); the only non-positive dimensions the reader accepts.
 NO_3D_DIMENSIONS = [-1.0, -1.0, -1.0]
-#: The classes our simulation labels (every motor vehicle; KITTI's own names where KITTI has one).
-VEHICLE_TYPES = ("Car", "Van", "Truck", "Bus")
 
 
 @dataclass(frozen=True)

@@ -6,6 +6,9 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from roadside.detect2d.predict import rows_to_xyxy
+from roadside.plots.camera import draw_image_with_boxes
+
 
 def plot_training_curve(rows: Sequence[Mapping[str, float]], title: str = ""):
     """Two panels from ``curve.csv`` rows (:func:`roadside.detect2d.train.read_curve`): the training
@@ -96,9 +99,6 @@ def plot_detections(images: Sequence[np.ndarray], truth: Sequence[np.ndarray], d
     """A grid of camera images: ground-truth boxes (green) and detections with score >= ``min_score``
     (red, score written above), from ``(M, 4)`` label boxes and Eq. (8) rows ``(n, 6)`` per image."""
     import matplotlib.pyplot as plt
-
-    from roadside.detect2d.predict import rows_to_xyxy
-    from roadside.plots.camera import draw_image_with_boxes
 
     rows_n = int(np.ceil(len(images) / columns))
     fig, axes = plt.subplots(rows_n, columns, figsize=(7 * columns, 5.3 * rows_n), squeeze=False)

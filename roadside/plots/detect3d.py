@@ -40,7 +40,7 @@ def plot_training_curves(histories: dict):
 
 def plot_ap_by_band(entries: dict, metric: str = "ap3d_r40_iou07"):
     """Grouped bars of ``metric`` per distance band for each detector (``entries``: name -> figures of
-    ``roadside.results3d``): in coverage (solid) and over the whole 100 m (hatched). Returns the figure."""
+    ``roadside.detect3d.report``): in coverage (solid) and over the whole 100 m (hatched). Returns the figure."""
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(11, 4.2))
@@ -68,7 +68,7 @@ def plot_ap_by_band(entries: dict, metric: str = "ap3d_r40_iou07"):
 
 def plot_speed(speeds: dict, target_hz: float = 10.0):
     """Milliseconds per sweep on the CPU, stacked by stage where known (``speeds``: name -> the
-    ``speed`` dict of ``roadside.results3d.time_detector``), with the frames/s and a target line."""
+    ``speed`` dict of ``roadside.detect3d.speed.time_detector``), with the frames/s and a target line."""
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(9, 0.9 + 0.8 * len(speeds)))

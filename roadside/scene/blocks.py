@@ -14,8 +14,16 @@ import numpy as np
 
 from roadside.scene import materials as mat
 from roadside.scene.layout import RoadLayout
-from roadside.scene.meshkit import (PartCollector, concat, cylinder_mesh, ellipsoid_mesh, grid_mesh, prism_mesh,
-                                   quad_mesh, smooth_noise)
+from roadside.scene.meshkit import (
+    PartCollector,
+    concat,
+    cylinder_mesh,
+    ellipsoid_mesh,
+    grid_mesh,
+    prism_mesh,
+    quad_mesh,
+    smooth_noise,
+)
 
 LAWN_Z = 0.14  # just under the kerb height, so the sidewalk wins where the two overlap at corners
 

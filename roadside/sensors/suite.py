@@ -9,6 +9,10 @@ from pathlib import Path
 import numpy as np
 
 from roadside.config import Profile
+from roadside.scene.vehicles import pose_vehicles, visibility_samples_world
+from roadside.scene.world import build_world
+from roadside.sensors.camera import CameraRenderer
+from roadside.sensors.lidar import Lidar
 from roadside.sim.state import VehicleStates
 
 
@@ -43,9 +47,6 @@ class SensorSuite:
     """
 
     def __init__(self, profile: Profile, net_file: str | Path, seed: int):
-        from roadside.scene.world import build_world
-        from roadside.sensors.camera import CameraRenderer
-        from roadside.sensors.lidar import Lidar
 
         self.profile = profile
         self.world = build_world(net_file, profile.traffic, seed)
@@ -54,7 +55,6 @@ class SensorSuite:
 
     def observe(self, vehicles: VehicleStates, rng: np.random.Generator) -> SensorFrame:
         """Render the four cameras (with instance masks), sweep the LiDAR and sample the vehicles' surfaces."""
-        from roadside.scene.vehicles import pose_vehicles, visibility_samples_world
 
         t0 = time.perf_counter()
         posed = pose_vehicles(vehicles)

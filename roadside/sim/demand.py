@@ -10,9 +10,9 @@ files a user can open in sumo-gui: ``scenario_III.rou.xml`` (vTypes, routes, flo
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
-from xml.sax.saxutils import quoteattr
 from dataclasses import dataclass
 from pathlib import Path
+from xml.sax.saxutils import quoteattr
 
 import numpy as np
 

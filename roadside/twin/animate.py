@@ -12,7 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from roadside.twin.state import TwinState
+from roadside.atomic import write_with
+from roadside.detections.state import TwinState
 from roadside.twin.views import BevBackground, count_title, plot_twin_bev
 
 
@@ -61,8 +62,6 @@ def animate_twin(path: str | Path, states: Sequence[TwinState], background: BevB
     without times). Raises ValueError when the frames span less than ``min_seconds`` of simulated time.
     """
     import imageio.v2 as imageio
-
-    from roadside.atomic import write_with
 
     if not states:
         raise ValueError("no states to animate")

@@ -23,13 +23,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from roadside.config.fusion import FusionConfig
+from roadside.detections.frames import FrameDetections
+from roadside.detections.state import TwinState
 from roadside.evaluate.iou import iou_2d
 from roadside.fusion.associate import project_centres
-from roadside.fusion.config import FusionConfig
-from roadside.fusion.detections import FrameDetections
 from roadside.fusion.sensors import SensorGeometry
 from roadside.geometry import box_corners, boxes_to_image_2d, transform_boxes, transform_points
-from roadside.twin.state import TwinState
 from roadside.twin.truth import FrameTruth
 
 KINDS = ("lidar_miss", "camera_miss")
@@ -123,7 +123,7 @@ def choose_figure5_frame(states: Sequence[TwinState], target: tuple[int, int, in
     """Index of the state whose (vehicles, matched, camera-only, LiDAR-only) counts are nearest ``target``
     (L1 distance; ties: the earlier frame).
 
-    >>> from roadside.twin.state import TwinState
+    >>> from roadside.detections.state import TwinState
     >>> choose_figure5_frame([TwinState.empty()])
     0
     """

@@ -14,14 +14,19 @@ from pathlib import Path
 import numpy as np
 
 from roadside.config import Profile
-from roadside.fusion.detections import FrameDetections, read_frame_detections
+from roadside.detections.frames import FrameDetections, read_frame_detections
+from roadside.detections.state import TwinState
 from roadside.fusion.fuse import fuse_frame
 from roadside.fusion.sensors import SensorGeometry
 from roadside.kitti.calib import Calib
 from roadside.kitti.dataset import KittiDataset
-from roadside.twin.state import TwinState
+from roadside.paths import BUILD_DIR
+from roadside.sim.network import build_network
+from roadside.twin.animate import animate_twin, longest_run
+from roadside.twin.cases import choose_figure5_frame, find_cases
+from roadside.twin.synthetic import pseudo_detections
 from roadside.twin.truth import FrameTruth, frame_truth
-from roadside.twin.views import BevBackground
+from roadside.twin.views import BevBackground, save_figure_5, save_figure_6
 
 
 @dataclass(frozen=True)
@@ -59,7 +64,6 @@ def load_split(data_root: str | Path, split: str, profile: Profile, pred_root: s
                                            missing=missing, lidar_root=lidar_root))
         source = f"predictions: {pred_root}" + (f", LiDAR: {lidar_root}" if lidar_root else "")
     elif pseudo_seed is not None:
-        from roadside.twin.synthetic import pseudo_detections
 
         rng = np.random.default_rng(pseudo_seed)
         dets = tuple(pseudo_detections(ds, f, rng) for f in ids)
@@ -79,8 +83,6 @@ def default_background(data_root: str | Path, profile: Profile, extent_m: float 
     (no OpenGL needed). The network is ``DIR/sumo/intersection.net.xml``, or the profile's built into
     ``build/`` when the dataset has none.
     """
-    from roadside.paths import BUILD_DIR
-    from roadside.sim.network import build_network
 
     if kind not in ("scene", "network"):
         raise ValueError(f"kind must be 'scene' or 'network', got {kind!r}")
@@ -108,8 +110,6 @@ def figure_5(data: SplitData, states: Sequence[TwinState], profile: Profile, bac
 
     Returns ``{"frame": index, "frame_id", "camera", "counts", "paths": {"a", "b", "c"}}``.
     """
-    from roadside.twin.cases import choose_figure5_frame
-    from roadside.twin.views import save_figure_5
 
     i = choose_figure5_frame(states) if frame is None else int(frame)
     k = best_camera(states[i], profile.rig.num_cameras) if camera is None else int(camera)
@@ -124,8 +124,6 @@ def figure_5(data: SplitData, states: Sequence[TwinState], profile: Profile, bac
 
 def figure_6(data: SplitData, profile: Profile, path: str | Path) -> dict:
     """Fig. 6 from the best case of each kind over the split. Returns ``{"path", "cases": {kind: n}, "shown"}``."""
-    from roadside.twin.cases import find_cases
-    from roadside.twin.views import save_figure_6
 
     cases = find_cases(data.truths, data.detections, data.geometries, profile.fusion,
                        width=profile.rig.camera.width_px, height=profile.rig.camera.height_px)
@@ -138,7 +136,6 @@ def figure_6(data: SplitData, profile: Profile, path: str | Path) -> dict:
 def animation(data: SplitData, states: Sequence[TwinState], background: BevBackground, path: str | Path,
               min_seconds: float = 10.0, size_px: int = 640, max_frames: int | None = None) -> dict:
     """A GIF of the longest run of consecutive frames. Returns ``{"path", "frames", "seconds", "first", "last"}``."""
-    from roadside.twin.animate import animate_twin, longest_run
 
     a, b = longest_run([t.scenario for t in data.truths], [t.time_s for t in data.truths])
     if max_frames is not None:

@@ -42,16 +42,22 @@ from pathlib import Path
 
 import numpy as np
 
+from roadside.atomic import write_text_atomic
 from roadside.config import Profile, RigConfig, to_dict
+from roadside.config.fusion import FusionConfig, GainConfig
+from roadside.detections.frames import (
+    FrameDetections,
+    LidarDetections,
+    read_frame_detections,
+)
+from roadside.detections.state import TwinState
 from roadside.evaluate.iou import iou_bev_pairs
 from roadside.evaluate.matching import frame_pairs, greedy_assign
-from roadside.fusion.config import FusionConfig, GainConfig
-from roadside.fusion.detections import FrameDetections, LidarDetections
 from roadside.fusion.fuse import fuse_frame
 from roadside.fusion.sensors import SensorGeometry
 from roadside.kitti.calib import Calib
-from roadside.twin.state import TwinState
-from roadside.twin.truth import FrameTruth
+from roadside.kitti.dataset import KittiDataset
+from roadside.twin.truth import FrameTruth, frame_truth
 
 SYSTEMS = ("lidar", "camera", "fused")
 CRITERIA = ("centre", "iou")
@@ -435,9 +441,6 @@ def measure_gain_dataset(
         lidar_root: separate folder of the LiDAR's ``label_velo/``.
         missing: ``"error"`` or ``"empty"`` for a missing prediction file.
     """
-    from roadside.fusion.detections import read_frame_detections
-    from roadside.kitti.dataset import KittiDataset
-    from roadside.twin.truth import frame_truth
 
     ds = KittiDataset(data_root)
     ids = ds.frame_ids(split)
@@ -456,7 +459,6 @@ def measure_gain_dataset(
 
 def write_gain(report: GainReport, path: str | Path) -> Path:
     """Write :meth:`GainReport.to_dict` as JSON, atomically."""
-    from roadside.atomic import write_text_atomic
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

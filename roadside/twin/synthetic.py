@@ -1,6 +1,6 @@
 """Synthetic frames and GT-derived pseudo-detections, for tests and benchmarks of the fusion and the twin.
 
-**Never a result.** The simulator (``roadside.kitti.export``) and the two detectors are the main
+**Never a result.** The simulator (``roadside.dataset.simulate``) and the two detectors are the main
 path; this module exists so the fusion, the gain and the views can be exercised end to end
 without them (and before they are available):
 
@@ -24,11 +24,24 @@ import numpy as np
 
 from roadside.atomic import write_text_atomic, write_with
 from roadside.config import RigConfig
-from roadside.fusion.detections import CameraDetections, FrameDetections, LidarDetections
+from roadside.detections.frames import (
+    CameraDetections,
+    FrameDetections,
+    LidarDetections,
+)
 from roadside.fusion.lift import road_yaw_prior
-from roadside.geometry import box_corners, boxes_to_image_2d, observation_angle, transform_boxes, transform_points, wrap_angle
+from roadside.geometry import (
+    box_corners,
+    boxes_to_image_2d,
+    observation_angle,
+    transform_boxes,
+    transform_points,
+    wrap_angle,
+)
 from roadside.kitti.calib import Calib, calib_from_rig, format_calib
 from roadside.kitti.labels import KittiLabels, write_labels
+from roadside.kitti.meta import FrameMeta
+from roadside.kitti.velodyne import write_points
 from roadside.rig import world_to_lidar
 
 #: ``(l, w, h)`` metres and mix of the synthetic vehicle classes.
@@ -187,9 +200,6 @@ def write_synthetic_dataset(root: str | Path, frames_per_scenario: int = 12, sce
     """Write a synthetic dataset in the simulator's layout (module docstring); the last scenario is ``test``,
     the one before ``val`` (with three or more scenarios), the rest ``train``. Returns ``root``."""
     from PIL import Image
-
-    from roadside.kitti.meta import FrameMeta
-    from roadside.kitti.velodyne import write_points
 
     root = Path(root)
     t = root / "training"

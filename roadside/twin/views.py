@@ -20,11 +20,17 @@ from pathlib import Path
 
 import numpy as np
 
+from roadside.atomic import write_with
+from roadside.detections.frames import CameraDetections, LidarDetections
+from roadside.detections.state import SOURCES, TwinState
 from roadside.fusion.associate import project_centres
-from roadside.fusion.detections import CameraDetections, LidarDetections
 from roadside.fusion.sensors import SensorGeometry
 from roadside.geometry import BOX_EDGES, box_corners
-from roadside.twin.state import SOURCES, TwinState
+from roadside.plots.bev import box_footprints, draw_boxes_bev
+from roadside.plots.camera import draw_image_with_boxes
+from roadside.plots.coverage import network_polygons
+from roadside.scene.world import build_world
+from roadside.sensors.topdown import render_top_down
 
 #: Colour of each source, as in the paper's Fig. 5a.
 SOURCE_COLORS = {"matched": "#e31a1c", "camera": "#1f78b4", "lidar": "#ff7f00"}
@@ -53,7 +59,6 @@ class BevBackground:
     def from_network(cls, net_file: str | Path, extent_m: float = 60.0,
                      centre_xy: tuple[float, float] = (0.0, 0.0)) -> "BevBackground":
         """The SUMO network's roads, sidewalks, crossings and junction as the background."""
-        from roadside.plots.coverage import network_polygons
 
         return cls(extent_m, centre_xy, None, network_polygons(net_file))
 
@@ -67,8 +72,6 @@ class BevBackground:
             net_file: the dataset's SUMO network; traffic: its ``TrafficConfig``; seed: the world's seed
                 (the dataset seed: the exporter builds its world with it).
         """
-        from roadside.scene.world import build_world
-        from roadside.sensors.topdown import render_top_down
 
         world = build_world(net_file, traffic, seed)
         return cls.from_image(render_top_down(world, extent_m, px_per_m, centre=centre_xy), extent_m, centre_xy)
@@ -129,8 +132,6 @@ def plot_twin_bev(ax, state: TwinState, background: BevBackground, truth_boxes: 
     from matplotlib.collections import PolyCollection
     from matplotlib.lines import Line2D
 
-    from roadside.plots.bev import box_footprints, draw_boxes_bev
-
     background.draw(ax)
     if truth_boxes is not None and len(truth_boxes):
         ax.add_collection(PolyCollection(box_footprints(truth_boxes), facecolors="none", edgecolors="white",
@@ -166,7 +167,6 @@ def lidar_centres_in_image(lidar: LidarDetections, geometry: SensorGeometry, k: 
 def plot_camera_view(ax, image: np.ndarray, camera: CameraDetections, lidar: LidarDetections, geometry: SensorGeometry,
                      k: int, camera_threshold: float = 0.0, lidar_threshold: float = 0.0, title: str | None = None):
     """Fig. 5b: camera K's image with its 2D detections (green) and the projected LiDAR centres (red)."""
-    from roadside.plots.camera import draw_image_with_boxes
 
     h, w = image.shape[:2]
     boxes = camera.bbox[np.asarray(camera.scores) >= camera_threshold]
@@ -222,8 +222,6 @@ def save_figure(fig, path: str | Path, dpi: int = 130) -> Path:
     """Write a matplotlib figure as PNG atomically, close it, return the path."""
     import matplotlib.pyplot as plt
 
-    from roadside.atomic import write_with
-
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     write_with(path, lambda tmp: fig.savefig(tmp, format="png", dpi=dpi, bbox_inches="tight"))
@@ -238,7 +236,7 @@ def save_figure_5(out_dir: str | Path, state: TwinState, background: BevBackgrou
     """Write Fig. 5a/b/c of one frame as ``{prefix}a_bev.png``, ``{prefix}b_camera.png``, ``{prefix}c_lidar.png``.
 
     5b shows the detections that entered the fusion (scores at least the ``min`` scores, as in
-    :class:`~roadside.fusion.config.FusionConfig`); 5c the LiDAR boxes the twin kept, coloured by source
+    :class:`~roadside.config.fusion.FusionConfig`); 5c the LiDAR boxes the twin kept, coloured by source
     (red matched, orange LiDAR-only), over the point cloud.
     """
     import matplotlib.pyplot as plt
@@ -288,8 +286,6 @@ def plot_case(ax, image: np.ndarray, case, detections, calib, geometry: SensorGe
     camera's 2D detections (``show="camera"``, green) or the LiDAR's detections projected into the image
     (``show="lidar"``: red cuboid edges and centres, Eqs. 6, 5)."""
     from matplotlib.patches import Ellipse
-
-    from roadside.plots.camera import draw_image_with_boxes
 
     if show not in ("camera", "lidar"):
         raise ValueError(f"show must be 'camera' or 'lidar', got {show!r}")

@@ -2,14 +2,14 @@ from pathlib import Path
 
 import pytest
 
-from roadside.detect2d.config import Detect2DConfig, InferConfig, TrainConfig
+from roadside.config.detect2d import Detect2DConfig, Infer2DConfig, Train2DConfig
 from tests.detect2d.fixtures import write_tiny_dataset
 
 #: A detector configuration small enough to train in seconds on the tiny synthetic images.
 TINY = Detect2DConfig(model="yolov5n",
-                      train=TrainConfig(imgsz=64, epochs=2, batch=8, workers=0, device="cpu", warmup_epochs=0,
+                      train=Train2DConfig(imgsz=64, epochs=2, batch=8, workers=0, device="cpu", warmup_epochs=0,
                                         close_mosaic=0, patience=10),
-                      infer=InferConfig(imgsz=128, conf=0.001))
+                      infer=Infer2DConfig(imgsz=128, conf=0.001))
 
 
 @pytest.fixture(scope="session")

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import yaml
 
-from roadside.detect2d.config import Detect2DConfig
+from roadside.config.detect2d import Detect2DConfig
 from roadside.detect2d.dataset import build_yolo_view, parse_sample_name, read_objects
 from roadside.kitti.dataset import KittiDataset
 from roadside.kitti.errors import KittiFormatError
@@ -126,10 +126,10 @@ def test_missing_image(dataset, tmp_path):
 
 
 def test_frame_steps_thin_train_and_val_but_never_test(dataset, tmp_path):
-    from roadside.detect2d.config import TrainConfig
+    from roadside.config.detect2d import Train2DConfig
     from roadside.detect2d.dataset import default_view_dir
 
-    cfg = Detect2DConfig(train=TrainConfig(frame_step=2, val_frame_step=1))
+    cfg = Detect2DConfig(train=Train2DConfig(frame_step=2, val_frame_step=1))
     view = build_yolo_view(dataset, cfg, tmp_path / "view")
     ds = KittiDataset(dataset)
     kept = ds.frame_ids("train")[::2]

@@ -5,7 +5,7 @@ import json
 
 import pytest
 
-from roadside.detect2d.config import CompareConfig
+from roadside.config.detect2d import CompareConfig
 from roadside.detect2d.experiment import TABLE3_COLUMNS, detector_report, family, table3, table3_configs
 from roadside.detect2d.train import profile_run_dir
 from tests.detect2d.conftest import TINY

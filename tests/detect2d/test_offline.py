@@ -54,12 +54,12 @@ _PROBE = textwrap.dedent('''
             raise OSError(f"network blocked by test: {event}")
     sys.addaudithook(hook)
     from pathlib import Path
-    from roadside.detect2d.config import Detect2DConfig, InferConfig, TrainConfig
+    from roadside.config.detect2d import Detect2DConfig, Infer2DConfig, Train2DConfig
     from roadside.detect2d.predict import Detector, predict_dataset
     from roadside.detect2d.train import train
     data, run = Path(sys.argv[1]), Path(sys.argv[2])
-    cfg = Detect2DConfig(model="yolov5n", train=TrainConfig(imgsz=64, epochs=1, batch=8, workers=0, device="cpu",
-                         warmup_epochs=0, close_mosaic=0, plots=True), infer=InferConfig(imgsz=128))
+    cfg = Detect2DConfig(model="yolov5n", train=Train2DConfig(imgsz=64, epochs=1, batch=8, workers=0, device="cpu",
+                         warmup_epochs=0, close_mosaic=0, plots=True), infer=Infer2DConfig(imgsz=128))
     result = train(cfg, data, run / "run", view_dir=run / "view")
     det = Detector.from_weights(result.weights, cfg.infer)
     predict_dataset(det, data, "test", run / "pred", progress=False)

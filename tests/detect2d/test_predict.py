@@ -2,10 +2,19 @@ import numpy as np
 import pytest
 import torch
 
-from roadside.detect2d.config import InferConfig
-from roadside.detect2d.predict import (batch_input_shape, eq8_rows, kitti_to_rows, letterbox, postprocess,
-                                       prediction_path, read_predictions, rows_to_kitti, rows_to_xyxy,
-                                       write_predictions)
+from roadside.config.detect2d import Infer2DConfig
+from roadside.detect2d.predict import (
+    batch_input_shape,
+    eq8_rows,
+    kitti_to_rows,
+    letterbox,
+    postprocess,
+    prediction_path,
+    read_predictions,
+    rows_to_kitti,
+    rows_to_xyxy,
+    write_predictions,
+)
 from roadside.kitti.labels import read_labels
 
 
@@ -38,7 +47,7 @@ def test_postprocess_gives_eq8_rows_in_original_pixels():
     _, placements = letterbox([img], 320)  # scale 0.5, pad_y 8
     # box centre (160, 8 + 60) size 40 x 20 in the input -> centre (320, 120), size 80 x 40 in the image
     raw = _raw([[160, 68, 40, 20], [161, 68, 40, 20], [50, 50, 10, 10]], [0.9, 0.8, 0.0005])
-    (rows,) = postprocess(raw, placements, InferConfig(conf=0.001, iou=0.5), 1)
+    (rows,) = postprocess(raw, placements, Infer2DConfig(conf=0.001, iou=0.5), 1)
     np.testing.assert_allclose(rows, [[320, 120, 80, 40, 0, 0.9]], atol=1e-4)  # duplicate suppressed, low score cut
     import sys
 
@@ -47,7 +56,7 @@ def test_postprocess_gives_eq8_rows_in_original_pixels():
 
 def test_boxes_are_clipped_to_the_image():
     _, placements = letterbox([np.zeros((96, 128, 3), np.uint8)], 128)
-    (rows,) = postprocess(_raw([[120, 90, 40, 40]], [0.7]), placements, InferConfig(), 1)
+    (rows,) = postprocess(_raw([[120, 90, 40, 40]], [0.7]), placements, Infer2DConfig(), 1)
     np.testing.assert_allclose(rows_to_xyxy(rows), [[100, 70, 128, 96]], atol=1e-4)
 
 

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from roadside.detect2d.config import Detect2DConfig, InferConfig
+from roadside.config.detect2d import Detect2DConfig, Infer2DConfig
 from roadside.detect2d.predict import eq8_rows, write_predictions
 from roadside.detect2d.report import (
     HEIGHT_BANDS_PX,
@@ -117,8 +117,8 @@ def test_showcase_frame_has_small_and_occluded_vehicles(tmp_path):
 def test_prediction_folder_follows_weights_and_settings(tmp_path):
     w = tmp_path / "a.pt"
     w.write_bytes(b"one")
-    a = prediction_dir(tmp_path, w, InferConfig(), "test")
+    a = prediction_dir(tmp_path, w, Infer2DConfig(), "test")
     assert a.parent == tmp_path / "pred" and a.name.startswith("test-")
-    assert prediction_dir(tmp_path, w, InferConfig(imgsz=320), "test") != a
+    assert prediction_dir(tmp_path, w, Infer2DConfig(imgsz=320), "test") != a
     w.write_bytes(b"two")
-    assert prediction_dir(tmp_path, w, InferConfig(), "test") != a
+    assert prediction_dir(tmp_path, w, Infer2DConfig(), "test") != a

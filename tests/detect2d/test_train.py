@@ -1,5 +1,4 @@
 import dataclasses
-import json
 
 import numpy as np
 import pytest
@@ -7,8 +6,15 @@ import torch
 
 from roadside.detect2d.model import load_weights
 from roadside.detect2d.predict import Detector
-from roadside.detect2d.train import (CURVE_COLUMNS, RunConfigMismatch, offline_amp_check, read_curve, read_state,
-                                     train, ultralytics_train_args)
+from roadside.detect2d.train import (
+    CURVE_COLUMNS,
+    RunConfigMismatch,
+    offline_amp_check,
+    read_curve,
+    read_state,
+    train,
+    ultralytics_train_args,
+)
 from tests.detect2d.conftest import TINY
 from tests.detect2d.fixtures import write_tiny_dataset
 
@@ -112,13 +118,13 @@ def test_amp_check_needs_no_download():
 
 
 def test_precision_resolution_and_amp_argument(tiny_dataset, tmp_path, monkeypatch):
-    from roadside.detect2d import runtime
+    from roadside.detect2d import train as train_module
     from roadside.detect2d.dataset import build_yolo_view
     from roadside.detect2d.train import resolve_train_precision
 
-    monkeypatch.setattr(runtime, "cpu_has_amx", lambda: True)
+    monkeypatch.setattr(train_module, "cpu_has_amx", lambda: True)
     assert resolve_train_precision("auto", "cpu") == "bf16"
-    monkeypatch.setattr(runtime, "cpu_has_amx", lambda: False)
+    monkeypatch.setattr(train_module, "cpu_has_amx", lambda: False)
     assert resolve_train_precision("auto", "cpu") == "fp32" and resolve_train_precision("bf16", "cpu") == "bf16"
     view = build_yolo_view(tiny_dataset, TINY, tmp_path / "v")
     for precision, amp in (("fp32", False), ("bf16", "bf16")):

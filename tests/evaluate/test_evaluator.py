@@ -6,7 +6,7 @@ import pytest
 
 from roadside.cli import main
 from roadside.config import RigConfig
-from roadside.evaluate.config import EvalConfig
+from roadside.config.evaluate import EvalConfig
 from roadside.evaluate.evaluator import evaluate, evaluate_dataset
 from roadside.evaluate.report import format_table, plot_pr_curves, write_json
 from roadside.kitti.calib import calib_from_rig, format_calib

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
+from roadside.config.evaluate import EvalConfig
 from roadside.evaluate.classes import PER_TYPE, VEHICLE
-from roadside.evaluate.config import EvalConfig
 from roadside.evaluate.evaluator import RIG_TR_VELO_TO_CAM, evaluate
 from roadside.evaluate.iou import intersection_over_first_2d, iou_2d, iou_bev
 from roadside.evaluate.kitti_ap import ap_r11, ap_r40, interpolate_precision, recall_thresholds

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from roadside.config import RigConfig
-from roadside.fusion.detections import CameraDetections, LidarDetections
+from roadside.detections.frames import CameraDetections, LidarDetections
 from roadside.fusion.lift import road_yaw_prior
 from roadside.fusion.sensors import SensorGeometry
 from roadside.geometry import box_corners, boxes_to_image_2d, transform_points

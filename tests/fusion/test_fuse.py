@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from roadside.config import ConfigError, load_profile
-from roadside.fusion.config import DEFAULT_SIZES, FusionConfig
+from roadside.config.fusion import DEFAULT_SIZES, FusionConfig
 from roadside.fusion.fuse import fuse_frame, fused_score, projected_bboxes
 from roadside.fusion.lift import lift_to_road
 from tests.fusion.helpers import GEOM, RIG, box_on_arm, camera, image_boxes, lidar, no_camera

@@ -4,7 +4,7 @@ matplotlib.use("Agg")
 
 import numpy as np
 
-from roadside.pillars.synthetic import random_vehicle_boxes, raycast_sweep
+from roadside.detect3d.pointpillars.synthetic import random_vehicle_boxes, raycast_sweep
 from roadside.plots.detect3d import plot_ap_by_band, plot_detections_bev, plot_speed, plot_training_curves
 
 BANDS = ("0-30", "30-50", "50-100", "overall")

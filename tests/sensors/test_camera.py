@@ -1,5 +1,6 @@
 import numpy as np
 import pytest
+import trimesh
 
 from roadside.geometry import box_corners, boxes_to_image_2d, transform_points
 from roadside.kitti.calib import calib_from_rig
@@ -9,8 +10,6 @@ from roadside.scene.meshkit import Part, box_mesh, polygon_mesh
 from roadside.scene.world import World
 from roadside.sensors.camera import CameraRenderer
 from roadside.sim.state import VehicleStates
-
-import trimesh
 
 
 @pytest.fixture(scope="module")

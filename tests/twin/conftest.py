@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from roadside.config import RigConfig, TrafficConfig
-from roadside.fusion.config import FusionConfig
+from roadside.config.fusion import FusionConfig
 from roadside.fusion.fuse import fuse_frame
 from roadside.fusion.sensors import SensorGeometry
 from roadside.kitti.dataset import KittiDataset

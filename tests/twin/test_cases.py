@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from roadside.fusion.config import FusionConfig
-from roadside.fusion.detections import CameraDetections, FrameDetections, LidarDetections
+from roadside.config.fusion import FusionConfig
+from roadside.detections.frames import CameraDetections, FrameDetections, LidarDetections
 from roadside.twin.cases import choose_figure5_frame, find_cases
 
 

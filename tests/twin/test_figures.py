@@ -35,7 +35,7 @@ def test_load_split_needs_a_detection_source(synthetic_root):
 def test_best_camera_prefers_matched_objects():
     import numpy as np
 
-    from roadside.twin.state import concat_objects
+    from roadside.detections.state import concat_objects
 
     n = 4
     state = concat_objects("0", 0.0, [{

@@ -5,15 +5,15 @@ import numpy as np
 import pytest
 
 from roadside.config import RigConfig, load_profile
+from roadside.config.fusion import FusionConfig, GainConfig
 from roadside.detect2d.predict import write_predictions as write_2d
-from roadside.fusion.config import FusionConfig, GainConfig
-from roadside.fusion.detections import CameraDetections, FrameDetections, LidarDetections
+from roadside.detections.frames import CameraDetections, FrameDetections, LidarDetections
+from roadside.detections.state import concat_objects
+from roadside.geometry import transform_boxes
 from roadside.kitti.dataset import KittiDataset
 from roadside.kitti.labels import KittiLabels, write_labels
 from roadside.rig import world_to_lidar
-from roadside.geometry import transform_boxes
 from roadside.twin.gain import Counts, match_frames, measure_gain, measure_gain_dataset, score_states, write_gain
-from roadside.twin.state import concat_objects
 from roadside.twin.synthetic import pseudo_detections
 from roadside.twin.truth import FrameTruth
 
@@ -93,7 +93,6 @@ def test_perfect_lidar_fused_is_at_least_as_good_and_cameras_add_what_lidar_miss
     world = np.array([car(20, -1.75), car(35, 1.75, np.pi), car(-25, 1.75, np.pi), car(1.75, 30, -np.pi / 2)])
     pts = np.array([80, 40, 0, 30])  # the third: no LiDAR return, the camera sees it
     lidar_boxes = transform_boxes(world, world_to_lidar(RIG))
-    seen = np.ones(4, dtype=bool)
     truth = truth_of(world, pts)
     truth = FrameTruth(truth.frame_id, truth.boxes, truth.types, truth.lidar_points,
                        np.array([[-1, -1, 0, -1], [-1] * 4, [0, 1, -1, -1], [-1, -1, -1, 0]]), truth.camera_bbox,
@@ -169,7 +168,7 @@ def test_match_frames_checks_its_inputs():
 
 def test_cli_fuse_writes_gain_and_states(synthetic_root, tmp_path, capsys):
     from roadside.cli import main
-    from roadside.twin.state import read_states
+    from roadside.detections.state import read_states
 
     ds = KittiDataset(synthetic_root)
     _write_predictions(ds, ds.frame_ids("val"), tmp_path / "pred", seed=3)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from roadside.fusion.config import FusionConfig
+from roadside.config.fusion import FusionConfig
 from roadside.twin.cases import choose_figure5_frame, find_cases
 from roadside.twin.views import BevBackground, crop_window, lidar_centres_in_image, save_figure_5, save_figure_6
 

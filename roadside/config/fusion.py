@@ -1,0 +1,129 @@
+"""The ``fusion:`` section of a profile: how the two detectors' results are fused into the twin.
+
+Defaults follow the paper's fusion strategy ("Near real-time mapping approach to fusion
+modeling"): every detection enters the association, matched pairs are always kept, unmatched
+detections are kept when their confidence clears their sensor's threshold. The paper gives no
+threshold value; 0.5 is the operating point the evaluator reports at (``EvalConfig``) and the
+sweep in :mod:`roadside.twin.gain` shows the whole range.
+
+This module imports nothing from ``roadside`` at load time: :mod:`roadside.config` imports it to
+build ``Profile``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from roadside.config.check import check as _check
+
+
+@dataclass(frozen=True)
+class ClassSize:
+    """Default box of a class for camera-only objects (the camera gives no 3D size): metres."""
+
+    type: str
+    length_m: float
+    width_m: float
+    height_m: float
+
+    def __post_init__(self) -> None:
+        _check(bool(self.type), "type", "must be a class name")
+        for name in ("length_m", "width_m", "height_m"):
+            value = getattr(self, name)
+            _check(0 < value <= 30, name, f"must be in (0, 30], got {value}")
+
+
+#: Middle of each class's dimension range in the simulation's demand (``roadside.sim.demand.DIMENSIONS_M``).
+DEFAULT_SIZES = (
+    ClassSize("Car", 4.35, 1.80, 1.55),
+    ClassSize("Van", 5.50, 2.00, 2.30),
+    ClassSize("Truck", 8.25, 2.45, 3.40),
+    ClassSize("Bus", 11.50, 2.525, 3.15),
+)
+
+
+@dataclass(frozen=True)
+class GainConfig:
+    """How the fusion gain is measured against ground truth in bird's-eye view.
+
+    Attributes:
+        centre_distance_m: main criterion: a detection finds an object when their BEV centres lie
+            within this distance (the issue's 2 m).
+        bev_iou: second criterion: rotated BEV IoU at least this (``roadside.evaluate.iou``).
+        sweep_thresholds: the LiDAR and camera confidence thresholds swept (every pair).
+    """
+
+    centre_distance_m: float = 2.0
+    bev_iou: float = 0.5
+    sweep_thresholds: tuple[float, ...] = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9)
+
+    def __post_init__(self) -> None:
+        _check(0 < self.centre_distance_m <= 20, "centre_distance_m",
+               f"must be in (0, 20], got {self.centre_distance_m}")
+        _check(0 < self.bev_iou < 1, "bev_iou", f"must be in (0, 1), got {self.bev_iou}")
+        _check(len(self.sweep_thresholds) >= 1 and all(0 <= t <= 1 for t in self.sweep_thresholds),
+               "sweep_thresholds", f"need one or more values in [0, 1], got {list(self.sweep_thresholds)}")
+
+
+@dataclass(frozen=True)
+class FusionConfig:
+    """Late fusion of the LiDAR's 3D boxes and the cameras' 2D boxes (the paper's strategy).
+
+    Attributes:
+        lidar_threshold: an *unmatched* LiDAR detection is kept when its score is at least this.
+        camera_threshold: an *unmatched* camera detection is kept when its score is at least this.
+        min_lidar_score: LiDAR detections below this never enter the fusion (0: all do, as in the paper).
+        min_camera_score: camera detections below this never enter the fusion (0: all do).
+        merge_radius_m: camera-only objects of different cameras whose lifted BEV centres lie within
+            this distance are one object (less than a lane width, so vehicles side by side stay two).
+        absorb_camera_only: a camera-only object within ``merge_radius_m`` of a kept LiDAR-backed
+            object is that object seen again and adds nothing (our rule; the paper is silent on it).
+        absorb_iou: an unmatched 2D box whose IoU with the image box of a kept LiDAR-backed object
+            (its 3D box's corners projected into that camera, Eqs. 1-4) reaches this is that object
+            seen again and adds nothing (our rule; 0 turns it off). It catches what the BEV radius
+            misses: a lift is metres off when the box's bottom edge is hidden or the vehicle is far.
+        max_lift_distance_m: camera-only objects lifted farther from the pole than this are dropped
+            (near the horizon one pixel moves the road point by metres).
+        default_sizes: box of each class for camera-only objects; a class not listed (the 2D
+            detector's single class ``vehicle``) gets the first entry's size.
+        gain: how :mod:`roadside.twin.gain` scores the result.
+        animation_min_s: the twin animation spans at least this much simulated time (the issue's 10 s).
+    """
+
+    lidar_threshold: float = 0.5
+    camera_threshold: float = 0.5
+    min_lidar_score: float = 0.0
+    min_camera_score: float = 0.0
+    merge_radius_m: float = 3.0
+    absorb_camera_only: bool = True
+    absorb_iou: float = 0.0
+    max_lift_distance_m: float = 100.0
+    default_sizes: tuple[ClassSize, ...] = DEFAULT_SIZES
+    gain: GainConfig = field(default_factory=GainConfig)
+    animation_min_s: float = 10.0
+
+    def __post_init__(self) -> None:
+        _check(0 <= self.animation_min_s <= 3600, "animation_min_s",
+               f"must be in [0, 3600], got {self.animation_min_s}")
+        for name in ("lidar_threshold", "camera_threshold", "min_lidar_score", "min_camera_score"):
+            value = getattr(self, name)
+            _check(math.isfinite(value) and 0 <= value <= 1, name, f"must be in [0, 1], got {value}")
+        _check(0 <= self.absorb_iou < 1, "absorb_iou", f"must be in [0, 1), got {self.absorb_iou}")
+        _check(0 < self.merge_radius_m <= 20, "merge_radius_m", f"must be in (0, 20], got {self.merge_radius_m}")
+        _check(0 < self.max_lift_distance_m <= 1000, "max_lift_distance_m",
+               f"must be in (0, 1000], got {self.max_lift_distance_m}")
+        _check(len(self.default_sizes) >= 1, "default_sizes", "need at least one class size")
+        names = [s.type.lower() for s in self.default_sizes]
+        _check(len(set(names)) == len(names), "default_sizes", f"class names must be distinct, got {names}")
+
+    def size_of(self, types) -> "list[tuple[float, float, float]]":
+        """``(l, w, h)`` metres for each class name (case-insensitive; unknown -> the first entry).
+
+        >>> FusionConfig().size_of(["bus", "vehicle"])
+        [(11.5, 2.525, 3.15), (4.35, 1.8, 1.55)]
+        """
+        table = {s.type.lower(): (s.length_m, s.width_m, s.height_m) for s in self.default_sizes}
+        first = self.default_sizes[0]
+        fallback = (first.length_m, first.width_m, first.height_m)
+        return [table.get(str(t).lower(), fallback) for t in types]

@@ -1,0 +1,81 @@
+"""The profile: every section of ``configs/<name>.yaml`` as one frozen dataclass, and its loader.
+
+A profile overrides only what differs from the defaults; the defaults are the paper's (Table 2 for
+the rig, Table 5 for the detectors). Every value is checked when the dataclass is built, and a bad
+value names the file, the key and the problem::
+
+    >>> p = load_profile("paper")
+    >>> p.rig.height_m, p.rig.lidar.channels, p.rig.camera.width_px
+    (3.17, 64, 640)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+
+from roadside.config.check import ConfigError
+from roadside.config.data import DatasetConfig, LabelConfig, TrafficConfig
+from roadside.config.detect2d import Detect2DConfig
+from roadside.config.detect3d import Detect3DConfig
+from roadside.config.evaluate import EvalConfig
+from roadside.config.fusion import FusionConfig
+from roadside.config.rig import RigConfig
+from roadside.config.schema import from_dict
+from roadside.paths import CONFIGS_DIR
+
+
+@dataclass(frozen=True)
+class Profile:
+    """Everything one run of the pipeline is configured by (``configs/<name>.yaml``)."""
+
+    name: str = "paper"
+    rig: RigConfig = field(default_factory=RigConfig)
+    traffic: TrafficConfig = field(default_factory=TrafficConfig)
+    dataset: DatasetConfig = field(default_factory=DatasetConfig)
+    labels: LabelConfig = field(default_factory=LabelConfig)
+    evaluate: EvalConfig = field(default_factory=EvalConfig)
+    detect2d: Detect2DConfig = field(default_factory=Detect2DConfig)
+    fusion: FusionConfig = field(default_factory=FusionConfig)
+    detect3d: Detect3DConfig = field(default_factory=Detect3DConfig)
+
+
+
+
+
+
+
+
+
+
+def profile_path(name_or_path: str | Path) -> Path:
+    """``configs/<name>.yaml`` for a profile name, or the path itself if it names a file."""
+    path = Path(name_or_path)
+    if path.suffix in (".yaml", ".yml"):
+        return path
+    return CONFIGS_DIR / f"{name_or_path}.yaml"
+
+
+def load_profile(name_or_path: str | Path) -> Profile:
+    """Load a profile by name (``smoke``, ``cpu``, ``paper``) or from a YAML file path.
+
+    Raises ConfigError naming the file and the offending key for a missing file, bad YAML,
+    an unknown key, a value of the wrong type or a value out of range.
+    """
+    path = profile_path(name_or_path)
+    if not path.is_file():
+        available = ", ".join(sorted(p.stem for p in CONFIGS_DIR.glob("*.yaml")))
+        raise ConfigError(f"{path}: no such profile (available: {available})")
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as err:
+        raise ConfigError(f"{path}: not valid YAML: {err}") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: expected a mapping at the top level")
+    data.setdefault("name", path.stem)
+    try:
+        return from_dict(Profile, data)
+    except ConfigError as err:
+        raise ConfigError(f"{path}: {err}") from None

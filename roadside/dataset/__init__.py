@@ -1,0 +1,9 @@
+"""Recording: simulated scenarios -> KITTI frames on disk, resumable, deterministic, one process per scenario.
+
+- :mod:`~roadside.dataset.record`    one scenario: SUMO steps, the sensors observe, the ground truth is cut, a frame's files
+- :mod:`~roadside.dataset.manifest`  the run record, the folder claim, ``manifest.json`` (versions, splits, hashes)
+- :mod:`~roadside.dataset.simulate`  ``simulate``: scenario shards over a process pool, splits, the manifest
+- :mod:`~roadside.dataset.ensure`    ``ensure_dataset``: a profile's dataset folder, recorded only when missing
+
+The file formats themselves (calib, labels, velodyne, meta, the reader) are :mod:`roadside.kitti`.
+"""

@@ -1,0 +1,98 @@
+"""What a dataset folder is: its run record (the claim that keeps two datasets apart) and ``manifest.json``."""
+
+from __future__ import annotations
+
+import importlib.metadata
+import json
+import platform
+from pathlib import Path
+
+from roadside import __version__
+from roadside.atomic import write_text_atomic
+from roadside.config import Profile, fingerprint, to_dict
+from roadside.digest import file_sha256
+
+#: Bumped whenever the code that makes the data changes what it writes (scene, sensors, ground truth):
+#: it is part of the run record and of the dataset folder's fingerprint, so old data is never reused.
+DATASET_VERSION = 2
+
+
+PACKAGES = ("numpy", "trimesh", "pyrender", "PyOpenGL", "open3d", "eclipse-sumo", "libsumo", "pillow")
+
+
+class ExportError(RuntimeError):
+    """The dataset cannot be written where or as asked."""
+
+
+#: The profile sections a dataset's bytes depend on (detectors, evaluation and fusion settings do not).
+DATA_SECTIONS = ("rig", "traffic", "dataset", "labels")
+
+
+def run_record(profile: Profile, seed: int, frames: int) -> dict:
+    return {"dataset_version": DATASET_VERSION, "profile": to_dict(profile), "seed": seed, "frames": frames}
+
+
+def same_data(stored: dict, record: dict) -> bool:
+    """Whether two run records describe the same data: version, seed, frames and the profile's
+    :data:`DATA_SECTIONS` agree (a change of the detector, evaluation or fusion sections of a profile
+    must not re-simulate, nor make the folder look like another dataset).
+
+    >>> a = {"dataset_version": 2, "seed": 0, "frames": 4, "profile": {"rig": 1, "traffic": 2, "dataset": 3,
+    ...      "labels": 4, "detect2d": {"epochs": 3}}}
+    >>> same_data(a, {**a, "profile": {**a["profile"], "detect2d": {"epochs": 9}, "fusion": {}}})
+    True
+    >>> same_data(a, {**a, "profile": {**a["profile"], "rig": 5}}), same_data(a, {**a, "seed": 1})
+    (False, False)
+    """
+    if any(stored.get(k) != record.get(k) for k in ("dataset_version", "seed", "frames")):
+        return False
+    sp, rp = stored.get("profile") or {}, record.get("profile") or {}
+    return all(sp.get(k) == rp.get(k) for k in DATA_SECTIONS)
+
+
+def claim_folder(out_dir: Path, record: dict) -> None:
+    """Refuse to mix two datasets in one folder; remember what this folder is being filled with."""
+    path = out_dir / ".run.json"
+    if path.is_file():
+        previous = json.loads(path.read_text())
+        if not same_data(previous, record):
+            raise ExportError(
+                f"{out_dir} holds a dataset of another configuration (seed {previous.get('seed')}, "
+                f"{previous.get('frames')} frames, profile {previous.get('profile', {}).get('name')}): "
+                "choose another folder or delete this one")
+        return
+    if (out_dir / "training").exists():
+        raise ExportError(f"{out_dir}: has a training/ folder but no .run.json: not a folder this tool filled")
+    write_text_atomic(path, json.dumps(record, indent=1, sort_keys=True))
+
+
+def package_versions() -> dict[str, str]:
+    out = {"python": platform.python_version(), "roadside": __version__}
+    for name in PACKAGES:
+        try:
+            out[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            out[name] = "not installed"
+    return out
+
+
+def write_manifest(out_dir: Path, record: dict, splits: dict[str, list[str]], no_lidar_return: dict[str, list[str]]) -> Path:
+    """``manifest.json``: the run record, versions, splits, objects without LiDAR return and file hashes."""
+    files = sorted(p for p in out_dir.rglob("*") if p.is_file() and not p.name.startswith(".") and p.name != "manifest.json")
+    manifest = {
+        **record,
+        "versions": package_versions(),
+        "splits": {name: len(ids) for name, ids in splits.items()},
+        "objects_without_lidar_return": no_lidar_return,
+        "sha256": {str(p.relative_to(out_dir)): file_sha256(p) for p in files},
+    }
+    path = out_dir / "manifest.json"
+    write_text_atomic(path, json.dumps(manifest, indent=1, sort_keys=True) + "\n")
+    return path
+
+
+def dataset_record_fingerprint(profile: Profile) -> str:
+    """Hash of what a profile's dataset depends on (the rig, traffic, dataset and label configs)."""
+
+    return fingerprint({"version": DATASET_VERSION, "rig": profile.rig, "traffic": profile.traffic,
+                        "dataset": profile.dataset, "labels": profile.labels})

@@ -1,0 +1,138 @@
+"""Record one scenario: SUMO steps, the sensor suite observes, the ground truth is cut and a frame's files written (meta last)."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from roadside.atomic import write_text_atomic, write_with
+from roadside.config import Profile
+from roadside.groundtruth import (
+    camera_labels,
+    camera_truth,
+    in_lidar_range,
+    lidar_points_per_vehicle,
+    velo_labels,
+)
+from roadside.kitti.calib import calib_from_rig, format_calib, parse_calib
+from roadside.kitti.labels import format_labels
+from roadside.kitti.meta import FrameMeta
+from roadside.kitti.velodyne import write_points
+from roadside.sensors.suite import sensor_suite
+from roadside.sim.demand import make_scenario, write_scenario
+from roadside.sim.traffic import TrafficSimulation
+
+
+@dataclass(frozen=True)
+class ScenarioTask:
+    """Frames ``first_id .. first_id + frames - 1`` of one scenario."""
+
+    profile: Profile
+    out_dir: Path
+    seed: int
+    scenario_index: int
+    first_id: int
+    frames: int
+
+
+def frame_id(index: int) -> str:
+    """KITTI's six-digit frame id."""
+    return f"{index:06d}"
+
+
+def frame_paths(out_dir: Path, fid: str, num_cameras: int) -> dict[str, Path]:
+    """Every file of one frame, keyed by folder name; ``meta`` is last (it marks completion)."""
+    t = out_dir / "training"
+    paths = {"velodyne": t / "velodyne" / f"{fid}.bin", "calib": t / "calib" / f"{fid}.txt"}
+    for k in range(num_cameras):
+        paths[f"image_{k}"] = t / f"image_{k}" / f"{fid}.png"
+        paths[f"label_{k}"] = t / f"label_{k}" / f"{fid}.txt"
+    paths["label_velo"] = t / "label_velo" / f"{fid}.txt"
+    paths["meta"] = t / "meta" / f"{fid}.json"
+    return paths
+
+
+def frame_complete(out_dir: Path, fid: str, num_cameras: int) -> bool:
+    return all(p.is_file() for p in frame_paths(out_dir, fid, num_cameras).values())
+
+
+def _save_png(path: Path, rgb: np.ndarray) -> None:
+    from PIL import Image
+
+    write_with(path, lambda tmp: Image.fromarray(rgb).save(tmp, format="PNG", compress_level=1))
+
+
+def record_frame(out_dir: Path, fid: str, scenario_index: int, time_s: float, vehicles, frame, profile: Profile,
+                 calib_text: str) -> dict[str, float]:
+    """Cut the ground truth of one observed frame and write all its files (meta last).
+
+    Args:
+        vehicles: the frame's ``VehicleStates``; ``frame`` the ``SensorFrame`` the suite observed.
+
+    Returns the wall time in ms of the ``labels`` and ``writing`` stages.
+    """
+
+    t0 = time.perf_counter()
+    rig = profile.rig
+    calib = parse_calib(calib_text)
+    truths = camera_truth(vehicles, frame.sample_points, frame.sample_normals, rig, calib, frame.instance,
+                          profile.labels)
+    velo_rows = np.flatnonzero(in_lidar_range(vehicles, rig))
+    npts = lidar_points_per_vehicle(frame.point_instance, len(vehicles))
+    position = np.full(len(vehicles), -1, dtype=np.int64)
+    position[velo_rows] = np.arange(len(velo_rows))
+    cam_text = [format_labels(camera_labels(vehicles, t, rig, calib, k)) for k, t in enumerate(truths)]
+    velo_text = format_labels(velo_labels(vehicles, velo_rows, rig, calib))
+    centres = vehicles.boxes[velo_rows, :2] - np.asarray(rig.pole_xy_m)
+    meta = FrameMeta(
+        frame_id=fid, scenario=scenario_index, time_s=time_s,
+        track_id=vehicles.track_id[velo_rows], vtype=vehicles.vtype[velo_rows],
+        num_lidar_points=npts[velo_rows], distance_m=np.hypot(centres[:, 0], centres[:, 1]),
+        camera_track_id=tuple(vehicles.track_id[t.rows] for t in truths),
+        camera_rows=tuple(position[t.rows] for t in truths),
+        camera_visible=tuple(t.visible_fraction for t in truths),
+    )
+    t1 = time.perf_counter()
+    paths = frame_paths(out_dir, fid, rig.num_cameras)
+    write_points(paths["velodyne"], frame.points)
+    write_text_atomic(paths["calib"], calib_text)
+    for k in range(rig.num_cameras):
+        _save_png(paths[f"image_{k}"], frame.rgb[k])
+        write_text_atomic(paths[f"label_{k}"], cam_text[k])
+    write_text_atomic(paths["label_velo"], velo_text)
+    write_text_atomic(paths["meta"], meta.to_json())  # last: the frame is complete
+    t2 = time.perf_counter()
+    return {"labels": 1000 * (t1 - t0), "writing": 1000 * (t2 - t1)}
+
+
+def record_scenario(task: ScenarioTask, ticks=None) -> list[str]:
+    """Worker: run one scenario's SUMO simulation and write its missing frames. Returns the frame ids."""
+
+    profile, out_dir = task.profile, task.out_dir
+    rig, ds = profile.rig, profile.dataset
+    scenario = make_scenario(ds, task.seed, task.scenario_index)
+    net = out_dir / "sumo" / "intersection.net.xml"
+    step_s = profile.traffic.step_length_s
+    warmup_steps = int(round(ds.warmup_s / step_s))
+    end_s = ds.warmup_s + (task.frames + 1) * ds.record_every_steps * step_s
+    files = write_scenario(net, scenario, profile.traffic, end_s)
+    calib_text = format_calib(calib_from_rig(rig))
+    ids = [frame_id(task.first_id + j) for j in range(task.frames)]
+    suite = None
+    with TrafficSimulation(files.sumocfg, scenario, step_s) as sim:
+        sim.advance(warmup_steps)
+        for j, fid in enumerate(ids):
+            if j:
+                sim.advance(ds.record_every_steps)
+            if not frame_complete(out_dir, fid, rig.num_cameras):
+                if suite is None:
+                    suite = sensor_suite(profile, net, task.seed)
+                vehicles = sim.vehicles()
+                frame = suite.observe(vehicles, np.random.default_rng([task.seed, task.scenario_index, j]))
+                record_frame(out_dir, fid, task.scenario_index, sim.time_s, vehicles, frame, profile, calib_text)
+            if ticks is not None:
+                ticks.put(1)
+    return ids

@@ -1,0 +1,148 @@
+"""Record a simulated KITTI dataset: atomic, resumable, deterministic, one process per scenario.
+
+``simulate(profile, out_dir, frames, seed)`` writes::
+
+    DIR/manifest.json                     config, seed, package versions, sha256 of every file
+    DIR/ImageSets/{train,val,test}.txt    frame ids; a split is a set of whole scenarios
+    DIR/training/velodyne/ID.bin          float32 x y z intensity, lidar frame
+    DIR/training/image_K/ID.png           camera K, RGB
+    DIR/training/calib/ID.txt             P0..P3, R0_rect, Tr_velo_to_cam, Tr_imu_to_velo
+    DIR/training/label_K/ID.txt           objects camera K sees (2D box in image_K)
+    DIR/training/label_velo/ID.txt        every object within LiDAR range (2D box zero)
+    DIR/training/meta/ID.json             per object: track id, vType, LiDAR points, distance
+    DIR/sumo/                             the network, routes and signal programs (open in sumo-gui)
+
+Every file is written through a temporary file and a rename; a frame's meta file is written
+last, so a frame is complete exactly when its meta file exists. A run that is interrupted and
+started again replays each scenario's SUMO run (cheap) and renders only the missing frames. The
+random numbers of frame ``j`` of scenario ``i`` come from ``default_rng([seed, i, j])``, so a
+resumed run writes the same bytes as an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import queue
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from roadside.atomic import write_text_atomic
+from roadside.config import Profile
+from roadside.dataset.manifest import (
+    ExportError,
+    claim_folder,
+    run_record,
+    write_manifest,
+)
+from roadside.dataset.record import ScenarioTask, record_scenario
+from roadside.kitti.dataset import SPLITS
+from roadside.kitti.meta import read_meta
+from roadside.sim.network import build_network
+
+
+def frames_per_scenario(frames: int, num_scenarios: int) -> list[int]:
+    """Spread ``frames`` over the scenarios as evenly as possible (earlier scenarios take the remainder)."""
+    base, extra = divmod(frames, num_scenarios)
+    return [base + (1 if i < extra else 0) for i in range(num_scenarios)]
+
+
+
+
+
+
+def _check_writable(out_dir: Path) -> None:
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        probe = out_dir / f".write-test-{os.getpid()}"
+        probe.write_text("ok")
+        probe.unlink()
+    except OSError as err:
+        raise ExportError(f"{out_dir}: cannot write the dataset there ({err.strerror or err})") from None
+
+
+
+
+
+
+
+
+
+
+
+
+
+
+
+
+
+
+
+
+def simulate(profile: Profile, out_dir: str | Path, frames: int, seed: int, workers: int = 1,
+             progress: bool = True) -> Path:
+    """Record ``frames`` frames of the profile's scenarios into ``out_dir``; returns the manifest path.
+
+    ``workers`` scenario processes run side by side (libsumo allows one simulation per process).
+    Raises ExportError for an unwritable folder, a folder holding another dataset, or bad arguments.
+    """
+    from tqdm import tqdm
+
+    out_dir = Path(out_dir)
+    if frames < 1:
+        raise ExportError(f"--frames must be at least 1, got {frames}")
+    if workers < 1:
+        raise ExportError(f"--workers must be at least 1, got {workers}")
+    if seed < 0:
+        raise ExportError(f"--seed must be >= 0, got {seed}")
+    _check_writable(out_dir)
+    record = run_record(profile, seed, frames)
+    claim_folder(out_dir, record)
+    build_network(profile.traffic, out_dir / "sumo")
+    for sub in ["velodyne", "calib", "label_velo", "meta"] + [f"{p}_{k}" for k in range(profile.rig.num_cameras)
+                                                            for p in ("image", "label")]:
+        (out_dir / "training" / sub).mkdir(parents=True, exist_ok=True)
+
+    counts = frames_per_scenario(frames, profile.dataset.num_scenarios)
+    firsts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(int)
+    tasks = [ScenarioTask(profile, out_dir, seed, i, int(firsts[i]), n) for i, n in enumerate(counts) if n > 0]
+    ctx = multiprocessing.get_context("spawn")
+    with ctx.Manager() as manager:
+        ticks = manager.Queue()
+        with ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=ctx) as pool:
+            futures = [pool.submit(record_scenario, t, ticks) for t in tasks]
+            with tqdm(total=frames, desc=f"simulate {out_dir.name}", unit="frame", disable=not progress) as bar:
+                done = 0
+                while done < frames:
+                    if all(f.done() for f in futures) and ticks.empty():
+                        break
+                    try:
+                        ticks.get(timeout=0.5)
+                    except queue.Empty:
+                        continue
+                    done += 1
+                    bar.update(1)
+            results = [f.result() for f in futures]  # re-raises a worker's error here
+
+    splits: dict[str, list[str]] = {name: [] for name in SPLITS}
+    for task, ids in zip(tasks, results):
+        splits[profile.dataset.split_of(task.scenario_index)].extend(ids)
+    (out_dir / "ImageSets").mkdir(exist_ok=True)
+    for name, ids in splits.items():
+        write_text_atomic(out_dir / "ImageSets" / f"{name}.txt", "".join(f"{i}\n" for i in ids))
+    no_return = {}
+    for ids in results:
+        for fid in ids:
+            meta = read_meta(out_dir / "training" / "meta" / f"{fid}.json")
+            missing = meta.track_id[meta.num_lidar_points == 0]
+            if len(missing):
+                no_return[fid] = [str(t) for t in missing]
+    return write_manifest(out_dir, record, splits, no_return)
+
+
+
+
+
+

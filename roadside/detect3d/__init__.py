@@ -1,0 +1,14 @@
+"""The LiDAR detectors: PointPillars in our own PyTorch, and the classical roadside baseline of Table 4.
+
+Modules, the same names as :mod:`roadside.detect2d` for the same jobs (their settings are
+:mod:`roadside.config.detect3d`, the ``detect3d:`` section of a profile):
+
+- :mod:`~roadside.detect3d.pointpillars`  the network and its parts: ops, anchors, coder, targets, model, loss, data
+- :mod:`~roadside.detect3d.train`         budgets, resumable training, checkpoints (``weights_only``), ``ensure_trained``
+- :mod:`~roadside.detect3d.predict`       ``PillarsDetector`` (sweep -> ``Detections3D``), prediction files and their cache
+- :mod:`~roadside.detect3d.baseline`      road-plane fit, clustering and L-shape boxes (no learning)
+- :mod:`~roadside.detect3d.speed`         sweeps per second of a detector on a set number of torch threads
+- :mod:`~roadside.detect3d.report`        AP in and beyond each detector's field, metrics JSON, Tables 4 and 5
+
+Every detector returns :class:`roadside.detections.boxes3d.Detections3D`.
+"""

@@ -1,0 +1,168 @@
+"""PointPillars inference: point cloud in, :class:`~roadside.detections.boxes3d.Detections3D` out (Eq. (10) rows
+through ``.eq10()``); ``roadside.detect3d.predict.predict_split`` writes a split's KITTI prediction files.
+
+Boxes are ``(x, y, z, l, w, h, yaw)`` in the lidar frame; Eq. (10)'s ``[x, y, z, w, l, h, theta, c, s]``
+order is made only by ``Detections3D.eq10`` (see ``roadside.detections.boxes3d``).
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm.auto import tqdm
+
+from roadside.config.detect3d import Infer3DConfig, PillarsVariant, variant_from_dict
+from roadside.config.schema import fingerprint
+from roadside.detect3d.pointpillars.anchors import AnchorSet, anchor_grid
+from roadside.detect3d.pointpillars.coder import apply_direction, decode_boxes
+from roadside.detect3d.pointpillars.model import PointPillars, prepare_for_inference
+from roadside.detect3d.pointpillars.ops import Pillars, build_pillars, nms_bev
+from roadside.detect3d.train import load_torch
+from roadside.detections.boxes3d import Detections3D, write_predictions
+from roadside.digest import file_sha256
+from roadside.kitti.dataset import KittiDataset
+
+
+class PillarsDetector:
+    """A trained PointPillars ready for inference on one sweep at a time.
+
+    ``detector(points)`` runs the three stages and keeps their times in ``last_stage_ms``
+    (``pillars``, ``network``, ``postprocess``). On the CPU the network runs the fast path of
+    :func:`~roadside.detect3d.pointpillars.model.prepare_for_inference` when ``infer.bf16`` / ``infer.channels_last``.
+    """
+
+    def __init__(self, model: PointPillars, variant: PillarsVariant, anchors: AnchorSet, infer: Infer3DConfig,
+                 device: str = "cpu"):
+        self.device = torch.device(device)
+        self.variant, self.anchors, self.infer = variant, anchors, infer
+        self.model = prepare_for_inference(model.to(self.device), bf16=infer.bf16,
+                                           channels_last=infer.channels_last and self.device.type == "cpu")
+        if infer.compile:
+            self._compile()
+        grid = anchor_grid(anchors, variant)
+        self.anchor_boxes = torch.from_numpy(grid.flat).to(self.device)
+        self.anchor_types = np.asarray(grid.types)
+        self.last_stage_ms: dict[str, float] = {}
+
+    def _compile(self) -> None:
+        """``torch.compile`` backbone and head for the one input they ever see; eager again if that fails."""
+        backbone, head = self.model.backbone, self.model.head
+        weight = backbone.blocks[0][0].weight
+        nx, ny = self.variant.grid_size
+        memory = torch.channels_last if self.infer.channels_last and self.device.type == "cpu" else torch.contiguous_format
+        image = torch.zeros(1, weight.shape[1], ny, nx, dtype=weight.dtype, device=self.device)
+        try:
+            self.model.backbone = torch.compile(backbone, dynamic=False)
+            self.model.head = torch.compile(head, dynamic=False)
+            with torch.inference_mode():
+                self.model.head(self.model.backbone(image.contiguous(memory_format=memory)))
+        except (RuntimeError, OSError) as err:  # no C++ compiler, unsupported op...: stay eager
+            warnings.warn(f"torch.compile failed, running eager: {type(err).__name__}: {str(err)[:200]}")
+            self.model.backbone, self.model.head = backbone, head
+
+    @classmethod
+    def from_checkpoint(cls, path: str | Path, infer: Infer3DConfig | None = None, device: str = "cpu") -> "PillarsDetector":
+        """Load ``model.pt`` (or ``checkpoint.pt``'s sibling) written by :func:`roadside.detect3d.train.train`."""
+        ckpt = load_torch(path, "cpu")
+        variant = variant_from_dict(ckpt["variant_name"], ckpt["variant"])
+        anchors = AnchorSet.from_dict(ckpt["anchors"])
+        model = PointPillars(variant, anchors.num_per_cell)
+        model.load_state_dict(ckpt["model"])
+        return cls(model, variant, anchors, infer or Infer3DConfig(), device)
+
+    def pillars(self, points: np.ndarray) -> Pillars:
+        v = self.variant
+        return build_pillars(points, v.point_cloud_range, v.voxel_size, v.max_points_per_pillar, v.max_pillars_infer)
+
+    @torch.inference_mode()
+    def network(self, pillars: Pillars) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Scores ``(K_a,)``, box deltas ``(K_a, 7)`` and direction logits ``(K_a, 2)`` of every anchor."""
+        coords = np.concatenate([np.zeros((len(pillars), 1), np.int64), pillars.coords], 1)
+        cls, box, direction = self.model(torch.from_numpy(pillars.points).to(self.device),
+                                         torch.from_numpy(pillars.num_points.astype(np.int64)).to(self.device),
+                                         torch.from_numpy(coords).to(self.device), 1)
+        return torch.sigmoid(cls[0]), box[0], direction[0]
+
+    @torch.inference_mode()
+    def postprocess(self, scores: torch.Tensor, box: torch.Tensor, direction: torch.Tensor) -> Detections3D:
+        """Top-k anchors above the score threshold, decoded, direction applied, rotated BEV NMS."""
+        cfg = self.infer
+        top = torch.topk(scores, min(cfg.pre_nms_top_k, scores.numel()))
+        sel = top.values > cfg.score_threshold
+        idx, s = top.indices[sel], top.values[sel]
+        boxes = decode_boxes(box[idx].double(), self.anchor_boxes[idx].double())
+        boxes[:, 6] = apply_direction(boxes[:, 6], direction[idx].argmax(-1), self.variant.dir_offset_rad)
+        boxes_np, s_np, idx_np = boxes.cpu().numpy(), s.double().cpu().numpy(), idx.cpu().numpy()
+        keep = nms_bev(boxes_np, s_np, cfg.nms_iou, cfg.max_detections)
+        types = self.anchor_types[idx_np[keep] % len(self.anchor_types)]
+        return Detections3D(boxes=boxes_np[keep], scores=s_np[keep], types=types)
+
+    def __call__(self, points: np.ndarray) -> Detections3D:
+        """Detect vehicles in one ``(N, 4)`` sweep (lidar frame)."""
+        t0 = time.perf_counter()
+        pillars = self.pillars(points)
+        t1 = time.perf_counter()
+        out = self.network(pillars)
+        if self.device.type == "cuda":
+            torch.cuda.synchronize(self.device)
+        t2 = time.perf_counter()
+        det = self.postprocess(*out)
+        t3 = time.perf_counter()
+        self.last_stage_ms = {"pillars": 1e3 * (t1 - t0), "network": 1e3 * (t2 - t1), "postprocess": 1e3 * (t3 - t2)}
+        return det
+
+    def eq10(self, points: np.ndarray) -> np.ndarray:
+        """``(M, 9)`` Eq. (10) rows ``[x, y, z, w, l, h, theta, c, s]`` for one sweep."""
+        return self(points).eq10()
+
+
+def predict_split(detect: Callable[[np.ndarray], Detections3D], data_root: str | Path, split: str,
+                  out_dir: str | Path, progress: bool = True, resume: bool = False) -> list[Path]:
+    """Run ``detect`` on every sweep of a split and write ``out_dir/label_velo/ID.txt`` prediction files.
+
+    ``detect`` maps an ``(N, 4)`` sweep (lidar frame) to :class:`Detections3D` (a
+    ``roadside.detect3d.predict.PillarsDetector``, or ``functools.partial(roadside.detect3d.baseline.detect,
+    config=...)``). ``out_dir`` is then a prediction folder for ``python -m roadside evaluate --pred
+    out_dir --kind 3d``. With ``resume``, frames whose file exists are skipped (files are written
+    atomically, so an existing file is complete). Returns the files of the split, in split order.
+    """
+    dataset = KittiDataset(data_root)
+    folder = Path(out_dir) / "label_velo"
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for frame_id in tqdm(dataset.frame_ids(split), desc=f"predict3d {split}", disable=not progress):
+        path = folder / f"{frame_id}.txt"
+        paths.append(path)
+        if resume and path.is_file():
+            continue
+        write_predictions(path, detect(dataset.points(frame_id)), dataset.calib(frame_id).Tr_velo_to_cam)
+    return paths
+
+
+def file_digest(path: str | Path) -> str:
+    """First 16 hex digits of the SHA-256 of a file (a model's identity for caches)."""
+    return file_sha256(path, 16)
+
+
+def cached_predictions(detect: Callable[[np.ndarray], Detections3D], data_root: str | Path, split: str,
+                       cache_dir: str | Path, progress: bool = True) -> Path:
+    """``cache_dir`` holding ``label_velo/ID.txt`` for every frame of ``split``, predicted once.
+
+    Files are written atomically and frames already present are skipped, so an interrupted run
+    resumes; the caller keys ``cache_dir`` by whatever decides the detections (model, settings).
+    """
+    predict_split(detect, data_root, split, cache_dir, progress=progress, resume=True)
+    return Path(cache_dir)
+
+
+def pillars_prediction_dir(model_path: str | Path, infer, split: str) -> Path:
+    """``RUN/pred/<split>-<key>``: the cache of a PointPillars model's predictions, keyed by the
+    model file's bytes and the inference settings (``pillars.infer``)."""
+    model_path = Path(model_path)
+    key = fingerprint({"model": file_digest(model_path), "infer": infer})
+    return model_path.parent / "pred" / f"{split}-{key}"

@@ -1,0 +1,354 @@
+"""Train PointPillars: resumable, deterministic, checkpointed every epoch, loss curve as CSV.
+
+A run folder holds::
+
+    run.json        the resolved run: variant, budget, anchors, data, frames, the plan (steps, epochs)
+    checkpoint.pt   model + optimiser + schedule + plan + history after the last finished epoch (resume point)
+    model.pt        the model alone with its variant and anchors (what ``predict`` loads)
+    loss.csv        one row per epoch: losses, positives, learning rate, seconds
+
+Every file is written atomically (``roadside.atomic``); a run killed at any point restarts from the
+last finished epoch and ends with the same weights as an uninterrupted one. Checkpoints hold only
+tensors and plain data and are read with ``torch.load(..., weights_only=True)``.
+
+The budget is ``epochs`` epochs or, with a time budget (``Train3DConfig.minutes``), the steps that fit
+in it: a probe times a few steps on a throw-away copy of the model, the plan (total steps, epochs, the
+last one possibly partial) is fixed once and saved, and the one-cycle schedule runs over exactly those
+steps. Same plan and seed, same weights; a resumed run keeps its plan. :func:`default_run_dir` keys a
+run folder by variant, budget and data, and :func:`ensure_trained` returns a finished run at once.
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import hashlib
+import io
+import json
+import math
+import pickle
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm.auto import tqdm
+
+from roadside.atomic import write_text_atomic, write_with
+from roadside.config import Profile, fingerprint, to_dict
+from roadside.config.detect3d import PillarsVariant
+from roadside.detect3d.pointpillars.anchors import (
+    AnchorSet,
+    anchor_grid,
+    anchor_sizes_from_labels,
+)
+from roadside.detect3d.pointpillars.data import (
+    PillarFrames,
+    collate,
+    subsample_frames,
+    training_boxes,
+)
+from roadside.detect3d.pointpillars.loss import pointpillars_loss
+from roadside.detect3d.pointpillars.model import PointPillars
+from roadside.digest import file_sha256
+from roadside.kitti.dataset import KittiDataset
+from roadside.paths import BUILD_DIR
+
+FORMAT = "roadside.pillars/1"
+LOSS_COLUMNS = ("epoch", "steps", "frames", "loss", "cls_loss", "box_loss", "dir_loss", "positives_per_frame",
+                "lr", "seconds")
+
+
+@dataclass(frozen=True)
+class TrainResult:
+    """What a finished (or stopped) training call leaves: paths, the plan and the loss history (one dict per epoch).
+
+    ``epochs`` and ``total_steps`` are the plan (for a time budget, what fitted in it); ``train_minutes``
+    is the wall-clock time spent training, the timing probe included.
+    """
+
+    run_dir: Path
+    model_path: Path
+    epochs_done: int
+    epochs: int
+    train_frames: int
+    train_minutes: float
+    history: list[dict]
+    steps_done: int = 0
+    total_steps: int = 0
+
+    @property
+    def finished(self) -> bool:
+        """Whether every planned step is done."""
+        return self.total_steps > 0 and self.steps_done >= self.total_steps
+
+
+def build_model(variant: PillarsVariant, anchors: AnchorSet, seed: int) -> PointPillars:
+    """A freshly initialised network, its weights drawn from ``seed`` (the global generator is left as it was)."""
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        return PointPillars(variant, anchors.num_per_cell)
+
+
+def save_torch(path: Path, obj: dict) -> None:
+    """``torch.save`` through an atomic write."""
+    write_with(path, lambda tmp: torch.save(obj, tmp))
+
+
+def load_torch(path: str | Path, device: str | torch.device = "cpu") -> dict:
+    """``torch.load`` with ``weights_only=True`` (tensors and plain data only)."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no such checkpoint")
+    try:
+        obj = torch.load(path, map_location=device, weights_only=True)
+    except (RuntimeError, EOFError, pickle.UnpicklingError) as err:
+        raise ValueError(f"{path}: not a readable checkpoint ({type(err).__name__}: {str(err)[:200]})") from None
+    if not isinstance(obj, dict) or obj.get("format") != FORMAT:
+        raise ValueError(f"{path}: not a {FORMAT} checkpoint")
+    return obj
+
+
+def _loss_csv(history: list[dict]) -> str:
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=LOSS_COLUMNS, lineterminator="\n")
+    writer.writeheader()
+    for row in history:
+        writer.writerow({k: (f"{row[k]:.6g}" if isinstance(row[k], float) else row[k]) for k in LOSS_COLUMNS})
+    return buf.getvalue()
+
+
+#: Steps of the timing probe of a time budget: the first ones warm the kernels up and are not timed.
+PROBE_WARMUP_STEPS = 2
+PROBE_TIMED_STEPS = 6
+
+
+def plan_steps(minutes: float | None, cap_steps: int, s_per_step: float | None, spent_s: float = 0.0) -> int:
+    """Training steps of a budget: all ``cap_steps`` without a time budget, else as many of
+    ``s_per_step`` seconds as fit in ``minutes`` after ``spent_s`` seconds already used (at least 1).
+
+    >>> plan_steps(None, 2000, None), plan_steps(50, 2000, 1.5), plan_steps(50, 2000, 1.5, spent_s=30), plan_steps(50, 1000, 1.5)
+    (2000, 2000, 1980, 1000)
+    """
+    if minutes is None:
+        return int(cap_steps)
+    if not s_per_step or s_per_step <= 0:
+        raise ValueError(f"a time budget needs a positive time per step, got {s_per_step}")
+    return int(max(1, min(cap_steps, math.floor((60.0 * minutes - spent_s) / s_per_step))))
+
+
+def _step(model, optimizer, batch, dev, budget):
+    """One optimiser step on a batch (forward and backward under bf16 autocast if ``budget.bf16``);
+    returns the :class:`~roadside.detect3d.pointpillars.loss.LossParts`."""
+    with torch.autocast(dev.type, dtype=torch.bfloat16, enabled=budget.bf16):
+        cls, box, direction = model(batch["points"].to(dev), batch["num_points"].to(dev),
+                                    batch["coords"].to(dev), batch["batch_size"])
+    parts = pointpillars_loss(cls, box, direction, batch["labels"].to(dev), batch["pos_index"].to(dev),
+                              batch["box_targets"].to(dev), batch["dir_targets"].to(dev), budget.loss)
+    optimizer.zero_grad(set_to_none=True)
+    parts.total.backward()
+    torch.nn.utils.clip_grad_norm_(model.parameters(), budget.grad_clip_norm)
+    optimizer.step()
+    return parts
+
+
+def _epoch_batches(num_frames: int, batch_size: int, seed: int, epoch: int) -> list[list[tuple[int, int]]]:
+    """The batches of one epoch: a permutation seeded by ``(seed, epoch)``, as ``(index, epoch)`` keys."""
+    order = np.random.default_rng((seed, epoch)).permutation(num_frames)
+    return [[(int(i), epoch) for i in order[s:s + batch_size]] for s in range(0, num_frames, batch_size)]
+
+
+def _loader(frames, batches, budget):
+    return torch.utils.data.DataLoader(frames, batch_sampler=batches, collate_fn=collate, num_workers=budget.num_workers)
+
+
+def probe_seconds_per_step(model: PointPillars, frames: PillarFrames, budget, dev: torch.device) -> float:
+    """Median seconds of a training step (data loading included) on a throw-away copy of ``model``.
+
+    Runs :data:`PROBE_WARMUP_STEPS` + :data:`PROBE_TIMED_STEPS` steps on the first batches of epoch 0
+    (cycled if the split has fewer) and times the last :data:`PROBE_TIMED_STEPS`; ``model`` itself,
+    its BatchNorm statistics included, is left untouched.
+    """
+    twin = copy.deepcopy(model).train()
+    opt = torch.optim.AdamW(twin.parameters(), lr=budget.lr, weight_decay=budget.weight_decay)
+    batches = _epoch_batches(len(frames), budget.batch_size, budget.seed, 0)
+    n = PROBE_WARMUP_STEPS + PROBE_TIMED_STEPS
+    batches = (batches * n)[:n]
+    times = []
+    it = iter(_loader(frames, batches, budget))
+    for i in range(n):
+        t0 = time.perf_counter()
+        _step(twin, opt, next(it), dev, budget)
+        if i >= PROBE_WARMUP_STEPS:
+            times.append(time.perf_counter() - t0)
+    return float(np.median(times))
+
+
+def data_fingerprint(data_root: str | Path) -> str:
+    """A short hash of a dataset folder's ``manifest.json`` (what identifies the simulated data)."""
+    path = Path(data_root) / "manifest.json"
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no dataset manifest (is {data_root} a dataset folder?)")
+    return file_sha256(path, 16)
+
+
+def run_key(profile: Profile, variant_name: str, data_root: str | Path) -> dict:
+    """What decides a run's weights: the variant, the budget (this variant's minutes only) and the data.
+
+    ``num_workers`` and ``threads`` change how fast a run goes, not what it learns, and are left out.
+    """
+    cfg = profile.detect3d
+    variant, budget = cfg.variant(variant_name), cfg.train
+    train_dict = {k: v for k, v in to_dict(budget).items() if k not in ("num_workers", "threads", "minutes")}
+    return {"variant_name": variant_name, "variant": to_dict(variant), "train": train_dict,
+            "minutes": budget.minutes_for(variant_name), "data": data_fingerprint(data_root)}
+
+
+def default_run_dir(profile: Profile, variant_name: str, data_root: str | Path) -> Path:
+    """``build/pillars/<variant>-<key>``: one folder per variant, budget and dataset (:func:`run_key`).
+
+    Two profiles that train a variant the same way on the same data share the folder; a changed
+    setting or dataset gets a new one, so a finished run is found again and never silently reused
+    for another configuration.
+    """
+
+    return BUILD_DIR / "pillars" / f"{variant_name}-{fingerprint(run_key(profile, variant_name, data_root))}"
+
+
+def train(
+    profile: Profile,
+    variant_name: str,
+    data_root: str | Path,
+    run_dir: str | Path,
+    device: str = "cpu",
+    progress: bool = True,
+    stop_after_epochs: int | None = None,
+) -> TrainResult:
+    """Train variant ``variant_name`` of ``profile.detect3d`` under its budget ``profile.detect3d.train``.
+
+    Args:
+        profile: gives the variant, the budget (epochs or minutes, frames, batch, lr, augmentation) and the seed.
+        variant_name: ``"paper"`` or ``"roadside360"``.
+        data_root: a dataset folder (``KittiDataset`` layout); trains on its ``train`` split.
+        run_dir: the run folder (created; resumed from if it holds a checkpoint of the same run; a
+            finished run is returned as it is).
+        device: ``"cpu"`` or e.g. ``"cuda"``.
+        progress: show a tqdm bar per epoch.
+        stop_after_epochs: return once this many epochs are done in total (the run stays resumable);
+            None trains to the end of the plan.
+
+    Raises:
+        ValueError: ``run_dir`` holds a checkpoint of a different run (variant, budget, anchors or frames).
+    """
+    cfg = profile.detect3d
+    variant, budget = cfg.variant(variant_name), cfg.train
+    minutes = budget.minutes_for(variant_name)
+    if budget.threads:
+        torch.set_num_threads(budget.threads)
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    dataset = KittiDataset(data_root)
+    frame_ids = subsample_frames(dataset.frame_ids("train"), budget.max_train_frames)
+    if not frame_ids:
+        raise ValueError(f"{data_root}: the train split is empty")
+    boxes, types = training_boxes(dataset, frame_ids, budget.min_points_per_box)
+    anchors = anchor_sizes_from_labels(boxes, types, variant.anchors)
+    # what decides the weights (the worker and thread counts do not: samples are seeded by (seed, epoch, index))
+    budget_dict = {k: v for k, v in to_dict(budget).items() if k not in ("num_workers", "threads", "minutes")}
+    signature = {"variant_name": variant_name, "variant": to_dict(variant), "train": budget_dict,
+                 "minutes": minutes, "anchors": anchors.to_dict(),
+                 "frames_sha256": hashlib.sha256("\n".join(frame_ids).encode()).hexdigest()}
+    dev = torch.device(device)
+    model = build_model(variant, anchors, budget.seed).to(dev)
+    if dev.type == "cpu":
+        model = model.to(memory_format=torch.channels_last)
+    nf = len(frame_ids)
+    steps_per_epoch = math.ceil(nf / budget.batch_size)
+    cap_steps = budget.epochs * steps_per_epoch
+    ckpt_path, model_path = run_dir / "checkpoint.pt", run_dir / "model.pt"
+    history: list[dict] = []
+    start_epoch, elapsed, plan, ckpt = 0, 0.0, None, None
+    if ckpt_path.is_file():
+        ckpt = load_torch(ckpt_path, dev)
+        if ckpt["signature"] != signature:
+            raise ValueError(f"{run_dir}: holds a checkpoint of a different run (variant, budget, anchors or "
+                             "training frames differ); use another run folder or delete it")
+        plan = dict(ckpt["plan"])
+        start_epoch, elapsed, history = int(ckpt["epoch"]), float(ckpt["elapsed_s"]), list(ckpt["history"])
+
+    grid = anchor_grid(anchors, variant)
+    frames = PillarFrames(data_root, frame_ids, variant, grid, budget.augment, budget.seed, budget.min_points_per_box)
+    if plan is None:
+        s_per_step = probe_s = None
+        if minutes is not None:
+            t0 = time.perf_counter()
+            s_per_step = probe_seconds_per_step(model, frames, budget, dev)
+            probe_s = time.perf_counter() - t0
+            elapsed = probe_s
+        total = plan_steps(minutes, cap_steps, s_per_step, elapsed)
+        plan = {"total_steps": total, "epochs": math.ceil(total / steps_per_epoch), "minutes": minutes,
+                "probe_s_per_step": s_per_step, "probe_seconds": probe_s}
+    total_steps, n_epochs = int(plan["total_steps"]), int(plan["epochs"])
+
+    optimizer = torch.optim.AdamW(model.parameters(), lr=budget.lr, weight_decay=budget.weight_decay)
+    scheduler = torch.optim.lr_scheduler.OneCycleLR(
+        optimizer, max_lr=budget.lr, total_steps=total_steps, pct_start=budget.pct_start,
+        div_factor=budget.div_factor, base_momentum=0.85, max_momentum=0.95)
+    if ckpt is not None:
+        model.load_state_dict(ckpt["model"])
+        optimizer.load_state_dict(ckpt["optimizer"])
+        scheduler.load_state_dict(ckpt["scheduler"])
+    write_text_atomic(run_dir / "run.json", json.dumps(
+        {**signature, "profile": profile.name, "data_root": str(data_root), "data": data_fingerprint(data_root),
+         "train_frames": nf, "steps_per_epoch": steps_per_epoch, "plan": plan, "device": device}, indent=1) + "\n")
+
+    steps_done = sum(int(h["steps"]) for h in history)
+    last_epoch = n_epochs if stop_after_epochs is None else min(n_epochs, stop_after_epochs)
+    for epoch in range(start_epoch, last_epoch):
+        t0 = time.perf_counter()
+        batches = _epoch_batches(nf, budget.batch_size, budget.seed, epoch)[: total_steps - steps_done]
+        model.train()
+        sums = {"loss": 0.0, "cls_loss": 0.0, "box_loss": 0.0, "dir_loss": 0.0, "pos": 0, "frames": 0}
+        bar = tqdm(_loader(frames, batches, budget), total=len(batches), disable=not progress, leave=False,
+                   desc=f"train3d {variant_name} epoch {epoch + 1}/{n_epochs}")
+        for batch in bar:
+            parts = _step(model, optimizer, batch, dev, budget)
+            scheduler.step()
+            n = batch["batch_size"]
+            sums["loss"] += float(parts.total.detach()) * n
+            sums["cls_loss"] += parts.cls * n
+            sums["box_loss"] += parts.box * n
+            sums["dir_loss"] += parts.dir * n
+            sums["pos"] += parts.num_pos
+            sums["frames"] += n
+            bar.set_postfix(loss=f"{float(parts.total.detach()):.3f}")
+        seconds = time.perf_counter() - t0
+        elapsed += seconds
+        steps_done += len(batches)
+        seen = max(sums["frames"], 1)
+        history.append({"epoch": epoch + 1, "steps": len(batches), "frames": sums["frames"],
+                        "loss": sums["loss"] / seen, "cls_loss": sums["cls_loss"] / seen,
+                        "box_loss": sums["box_loss"] / seen, "dir_loss": sums["dir_loss"] / seen,
+                        "positives_per_frame": sums["pos"] / seen, "lr": float(scheduler.get_last_lr()[0]),
+                        "seconds": seconds})
+        state = {k: v.contiguous() for k, v in model.state_dict().items()}
+        save_torch(model_path, {"format": FORMAT, "variant_name": variant_name, "variant": to_dict(variant),
+                                "anchors": anchors.to_dict(), "model": state, "epochs": epoch + 1,
+                                "steps": steps_done, "total_steps": total_steps, "train_frames": nf,
+                                "train_minutes": elapsed / 60, "profile": profile.name})
+        save_torch(ckpt_path, {"format": FORMAT, "signature": signature, "plan": plan, "epoch": epoch + 1,
+                               "elapsed_s": elapsed, "history": history, "model": state,
+                               "optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict()})
+        write_text_atomic(run_dir / "loss.csv", _loss_csv(history))
+    return TrainResult(run_dir=run_dir, model_path=model_path, epochs_done=len(history), epochs=n_epochs,
+                       train_frames=nf, train_minutes=elapsed / 60, history=history, steps_done=steps_done,
+                       total_steps=total_steps)
+
+
+def ensure_trained(profile: Profile, variant_name: str, data_root: str | Path, run_dir: str | Path | None = None,
+                   device: str = "cpu", progress: bool = True) -> TrainResult:
+    """The finished training run of a variant under a profile's budget on a dataset: returned at once when
+    its folder (default :func:`default_run_dir`) holds it, resumed when interrupted, trained otherwise."""
+    run_dir = Path(run_dir) if run_dir is not None else default_run_dir(profile, variant_name, data_root)
+    return train(profile, variant_name, data_root, run_dir, device=device, progress=progress)

@@ -1,0 +1,83 @@
+import dataclasses
+
+import pytest
+
+from roadside.config import ConfigError, load_profile, to_dict
+from roadside.config.detect3d import Detect3DConfig, PaperVariant, Roadside360Variant, variant_from_dict
+
+
+def test_paper_variant_is_table_5():
+    cfg = load_profile("paper").detect3d
+    v = cfg.variant("paper")
+    assert v.point_cloud_range == (0.0, -39.68, -3.0, 69.12, 39.68, 1.0)
+    assert v.voxel_size == (0.16, 0.16, 4.0)
+    assert v.num_classes == 1
+    assert (cfg.train.lr, cfg.train.batch_size, cfg.train.epochs) == (0.003, 4, 80)
+
+
+def test_roadside360_covers_100m_square_and_the_road():
+    p = load_profile("paper")
+    road_z = -p.rig.height_m
+    v = p.detect3d.variant("roadside360")
+    x0, y0, z0, x1, y1, z1 = v.point_cloud_range
+    assert x0 <= -50 and y0 <= -50 and x1 >= 50 and y1 >= 50
+    assert z0 < road_z < z1 and z1 - road_z >= 4.0  # the road and 4 m tall trucks are inside
+    # the paper's floor is above our road: documented, kept as the paper states it
+    assert p.detect3d.variant("paper").point_cloud_range[2] > road_z
+
+
+def test_budget_applies_to_either_variant():
+    cpu = load_profile("cpu").detect3d
+    assert cpu.train.epochs != Detect3DConfig().train.epochs
+    assert cpu.variant("roadside360") == Roadside360Variant()  # cpu changes the budget, not the geometry
+    assert cpu.variant("paper") == PaperVariant()
+
+
+def test_partial_override_keeps_the_variants_own_defaults(tmp_path):
+    f = tmp_path / "p.yaml"
+    f.write_text("detect3d:\n  roadside360:\n    max_points_per_pillar: 16\n  train:\n    epochs: 3\n")
+    cfg = load_profile(f).detect3d
+    assert cfg.roadside360.max_points_per_pillar == 16
+    assert cfg.roadside360.point_cloud_range == Roadside360Variant().point_cloud_range
+    assert cfg.paper == PaperVariant() and cfg.train.epochs == 3
+
+
+@pytest.mark.parametrize("yaml_text, match", [
+    ("detect3d:\n  paper:\n    voxel_size: [0.15, 0.16, 4]\n", r"detect3d\.paper\.voxel_size: x extent"),
+    ("detect3d:\n  paper:\n    voxel_size: [0.16, 0.16, 3]\n", r"detect3d\.paper\.voxel_size: a pillar spans"),
+    ("detect3d:\n  train:\n    lr: 2\n", r"detect3d\.train\.lr: must be in"),
+    ("detect3d:\n  roadside360:\n    anchors:\n      matched_iou: 0.3\n", r"matched_iou/unmatched_iou"),
+    ("detect3d:\n  variant: paper\n", r"detect3d\.variant: unknown key"),
+])
+def test_bad_values_name_file_and_key(tmp_path, yaml_text, match):
+    f = tmp_path / "bad.yaml"
+    f.write_text(yaml_text)
+    with pytest.raises(ConfigError, match=match):
+        load_profile(f)
+
+
+def test_unknown_variant_and_round_trip():
+    cfg = Detect3DConfig()
+    with pytest.raises(ConfigError, match="unknown variant 'kitti'"):
+        cfg.variant("kitti")
+    v = dataclasses.replace(cfg.roadside360, max_points_per_pillar=20)
+    back = variant_from_dict("roadside360", to_dict(v))
+    assert back == v and isinstance(back, Roadside360Variant)
+
+
+def test_time_budgets_per_variant():
+    cpu = load_profile("cpu").detect3d.train
+    assert cpu.minutes_for("roadside360") is not None and cpu.minutes_for("paper") is not None
+    assert cpu.minutes_for("paper") < cpu.minutes_for("roadside360")  # make reproduce fits in 3 hours
+    paper = load_profile("paper").detect3d.train
+    assert paper.minutes_for("paper") is None and paper.epochs == 80  # Table 5: epochs, not minutes
+
+
+def test_bad_minutes_name_the_key(tmp_path):
+    f = tmp_path / "bad.yaml"
+    f.write_text("detect3d:\n  train:\n    minutes: {roadside360: -5}\n")
+    with pytest.raises(ConfigError, match=r"minutes\.roadside360: must be in"):
+        load_profile(f)
+    f.write_text("detect3d:\n  train:\n    minutes: {kitti: 5}\n")
+    with pytest.raises(ConfigError, match=r"detect3d\.train\.minutes\.kitti: unknown key"):
+        load_profile(f)

@@ -1,0 +1,115 @@
+import numpy as np
+import pytest
+import torch
+
+from roadside.config.detect3d import AnchorConfig, PaperVariant, Roadside360Variant
+from roadside.detect3d.pointpillars.anchors import AnchorSet, anchor_grid, anchor_sizes_from_labels
+from roadside.detect3d.pointpillars.coder import apply_direction, decode_boxes, direction_bins, encode_boxes
+from roadside.detect3d.pointpillars.targets import aligned_bev, assign_targets, iou_aligned
+
+ROAD = -3.17
+
+
+def _set(types=("Car", "Bus"), sizes=((4.5, 1.8, 1.5), (12.0, 2.5, 3.2))):
+    return AnchorSet(tuple(types), np.array(sizes), ROAD, np.array([0.0, np.pi / 2]))
+
+
+def test_sizes_from_labels_by_type_at_road_height():
+    rng = np.random.default_rng(0)
+    cars = np.column_stack([rng.uniform(-40, 40, (50, 2)), np.zeros(50), rng.normal(4.5, 0.2, 50),
+                            rng.normal(1.8, 0.05, 50), rng.normal(1.5, 0.05, 50), rng.uniform(-3, 3, 50)])
+    cars[:, 2] = ROAD + cars[:, 5] / 2
+    trucks = cars[:5].copy()
+    trucks[:, 3:6] = [8.0, 2.5, 3.4]
+    trucks[:, 2] = ROAD + 1.7
+    boxes = np.concatenate([cars, trucks])
+    types = np.array(["Car"] * 50 + ["Truck"] * 5)
+    a = anchor_sizes_from_labels(boxes, types, AnchorConfig())
+    assert a.types == ("Car", "Truck")  # types absent from the data get no anchor
+    np.testing.assert_allclose(a.sizes[0], np.median(cars[:, 3:6], 0))
+    np.testing.assert_allclose(a.sizes[1], [8.0, 2.5, 3.4])
+    assert a.road_z == pytest.approx(ROAD)
+    assert a.num_per_cell == 4
+    np.testing.assert_allclose(a.boxes()[:, 2], ROAD + a.sizes[[0, 0, 1, 1], 2] / 2)  # bottoms on the road
+    assert AnchorSet.from_dict(a.to_dict()).to_dict() == a.to_dict()
+    with pytest.raises(ValueError, match="none of the anchor types"):
+        anchor_sizes_from_labels(boxes, np.array(["Tram"] * 55), AnchorConfig())
+
+
+def test_grid_covers_the_range_in_head_order():
+    v = Roadside360Variant()
+    g = anchor_grid(_set(), v)
+    nx, ny = v.feature_size
+    assert g.anchors.shape == (ny, nx, 4, 7)
+    assert g.types == ("Car", "Car", "Bus", "Bus")
+    step = (v.point_cloud_range[3] - v.point_cloud_range[0]) / nx
+    assert g.x_centres[0] == pytest.approx(v.point_cloud_range[0] + step / 2)
+    assert g.y_centres[-1] == pytest.approx(v.point_cloud_range[4] - step / 2)
+    flat = g.flat  # row-major (y, x, anchor) as the head flattens NHWC
+    k = (5 * nx + 7) * 4 + 3
+    assert flat[k, 0] == pytest.approx(g.x_centres[7]) and flat[k, 1] == pytest.approx(g.y_centres[5])
+    assert flat[k, 6] == pytest.approx(np.pi / 2) and flat[k, 3] == pytest.approx(12.0)
+
+
+def test_aligned_iou():
+    a = aligned_bev(np.array([0.0, 0, 0, 4, 2, 1, np.pi]))  # half turn: still along x
+    np.testing.assert_allclose(a, [-2, -1, 2, 1])
+    assert iou_aligned(a, aligned_bev(np.array([0.0, 0, 0, 4, 2, 1, -np.pi / 2]))) == pytest.approx(4 / 12)
+
+
+def test_assignment_hand_case():
+    v = PaperVariant()
+    g = anchor_grid(_set(), v)
+    ix, iy = 100, 120
+    x, y = g.x_centres[ix], g.y_centres[iy]
+    car = np.array([x, y, ROAD + 0.75, 4.5, 1.8, 1.5, 0.05])  # on a car anchor, nearly aligned
+    far_bus = np.array([50.0, 20.0, ROAD + 1.6, 12.0, 2.5, 3.2, np.pi / 2])
+    t = assign_targets(g, np.stack([car, far_bus]), 0.6, 0.45, v.dir_offset_rad)
+    k_exact = (iy * v.feature_size[0] + ix) * 4 + 0  # car size, rotation 0
+    assert t.labels[k_exact] == 1
+    pos = dict(zip(t.pos_index.tolist(), range(len(t.pos_index))))
+    np.testing.assert_allclose(t.box_targets[pos[k_exact]], [0, 0, 0, 0, 0, 0, 0.05], atol=1e-6)
+    assert t.pos_box[pos[k_exact]] == 0
+    assert t.labels[k_exact + 1] == 0  # the rotated car anchor: IoU 1.8^2/(2*8.1-3.24) < 0.45
+    assert set(t.pos_box.tolist()) == {0, 1}  # the bus is matched too, by bus anchors
+    assert all(k % 4 in (2, 3) for k, b in zip(t.pos_index, t.pos_box) if b == 1)
+    # every label is consistent with the IoU of the anchor's best box
+    flat = aligned_bev(g.flat)
+    iou = np.stack([iou_aligned(flat, aligned_bev(b)) for b in (car, far_bus)], 1).max(1)
+    assert np.all(t.labels[iou < 0.45] == 0) and np.all(iou[t.labels == -1] >= 0.45)
+    assert np.all((iou >= 0.6) <= (t.labels == 1))
+    assert t.dir_targets.tolist() == direction_bins(np.array([car, far_bus])[t.pos_box, 6], v.dir_offset_rad).tolist()
+
+
+def test_forced_match_and_empty():
+    v = PaperVariant()
+    g = anchor_grid(_set(types=("Car",), sizes=((4.5, 1.8, 1.5),)), v)
+    odd = np.array([[30.0, 0.0, -2.0, 2.0, 2.0, 2.0, 0.7]])  # IoU < 0.6 with every anchor
+    t = assign_targets(g, odd, 0.6, 0.45, v.dir_offset_rad)
+    assert len(t.pos_index) == 1 and t.labels.sum() >= 1
+    t0 = assign_targets(g, np.zeros((0, 7)), 0.6, 0.45, v.dir_offset_rad)
+    assert t0.labels.min() == 0 and t0.labels.max() == 0 and len(t0.pos_index) == 0
+
+
+@pytest.mark.parametrize("xp", ["numpy", "torch"])
+def test_box_coding_round_trips(xp):
+    rng = np.random.default_rng(1)
+    anchors = np.column_stack([rng.uniform(-50, 50, (200, 2)), rng.uniform(-3, -1, 200), rng.uniform(3, 12, 200),
+                               rng.uniform(1.5, 2.6, 200), rng.uniform(1.4, 3.5, 200), rng.choice([0, np.pi / 2], 200)])
+    boxes = anchors + np.column_stack([rng.normal(0, 0.5, (200, 3)), np.zeros((200, 3)), rng.uniform(-3, 3, 200)])
+    boxes[:, 3:6] = anchors[:, 3:6] * rng.uniform(0.7, 1.4, (200, 3))
+    if xp == "torch":
+        anchors, boxes = torch.from_numpy(anchors), torch.from_numpy(boxes)
+    back = decode_boxes(encode_boxes(boxes, anchors), anchors)
+    np.testing.assert_allclose(np.asarray(back), np.asarray(boxes), atol=1e-9)
+
+
+def test_direction_restores_the_half_turn():
+    rng = np.random.default_rng(2)
+    yaw = rng.uniform(-np.pi, np.pi, 1000)
+    off = np.pi / 4
+    bins = direction_bins(yaw, off)
+    for shift in (0.0, np.pi, -np.pi, 2 * np.pi):  # the box loss cannot tell these apart
+        got = apply_direction(yaw + shift, bins, off)
+        np.testing.assert_allclose(np.cos(got - yaw), 1.0, atol=1e-9)
+        assert got.min() >= -np.pi and got.max() < np.pi

@@ -1,0 +1,186 @@
+import csv
+
+import numpy as np
+import pytest
+import torch
+
+from roadside.detect3d.pointpillars.data import frame_boxes
+from roadside.detect3d.predict import PillarsDetector, predict_split
+from roadside.detect3d.train import LOSS_COLUMNS, load_torch, train
+from roadside.detections.boxes3d import EQ10_COLUMNS
+from roadside.evaluate.iou import iou_bev
+from roadside.kitti.dataset import KittiDataset
+from roadside.kitti.labels import read_labels
+from tests.detect3d.conftest import small_profile, write_synthetic_kitti
+
+
+def _states_equal(a: dict, b: dict) -> bool:
+    return a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_resume_gives_the_same_state_as_an_uninterrupted_run(synthetic_kitti, tmp_path):
+    profile = small_profile(epochs=2, batch_size=2)
+    whole = train(profile, "roadside360", synthetic_kitti, tmp_path / "whole", progress=False)
+    first = train(profile, "roadside360", synthetic_kitti, tmp_path / "split", progress=False, stop_after_epochs=1)
+    assert first.epochs_done == 1
+    second = train(profile, "roadside360", synthetic_kitti, tmp_path / "split", progress=False)
+    assert second.epochs_done == whole.epochs_done == 2
+    a, b = load_torch(tmp_path / "whole/checkpoint.pt"), load_torch(tmp_path / "split/checkpoint.pt")
+    assert _states_equal(a["model"], b["model"])
+    assert a["optimizer"]["state"].keys() == b["optimizer"]["state"].keys()
+    assert all(torch.equal(a["optimizer"]["state"][k]["exp_avg"], b["optimizer"]["state"][k]["exp_avg"])
+               for k in a["optimizer"]["state"])
+    assert a["scheduler"]["last_epoch"] == b["scheduler"]["last_epoch"]
+    for h1, h2 in zip(whole.history, second.history):
+        assert {k: v for k, v in h1.items() if k != "seconds"} == {k: v for k, v in h2.items() if k != "seconds"}
+    rows = list(csv.DictReader((tmp_path / "split/loss.csv").open()))
+    assert [int(r["epoch"]) for r in rows] == [1, 2] and tuple(rows[0]) == LOSS_COLUMNS
+    assert not list(tmp_path.glob("*/.*.tmp*"))  # atomic writes leave no temporary files
+
+
+def test_a_different_run_in_the_same_folder_is_refused(synthetic_kitti, tmp_path):
+    train(small_profile(epochs=1), "roadside360", synthetic_kitti, tmp_path / "run", progress=False)
+    with pytest.raises(ValueError, match="different run"):
+        train(small_profile(epochs=1, lr=0.001), "roadside360", synthetic_kitti, tmp_path / "run", progress=False)
+
+
+def test_checkpoints_load_with_weights_only(synthetic_kitti, tmp_path, monkeypatch):
+    res = train(small_profile(epochs=1), "roadside360", synthetic_kitti, tmp_path / "run", progress=False)
+    calls = []
+    real = torch.load
+    monkeypatch.setattr(torch, "load", lambda *a, **k: calls.append(k.get("weights_only")) or real(*a, **k))
+    det = PillarsDetector.from_checkpoint(res.model_path)
+    assert calls == [True]
+    pts = KittiDataset(synthetic_kitti).points("000000")
+    d = det(pts)
+    assert set(det.last_stage_ms) == {"pillars", "network", "postprocess"}
+    assert d.eq10().shape == (len(d), 9) and len(EQ10_COLUMNS) == 9
+    assert len(det(np.zeros((0, 4), np.float32))) == 0  # an empty sweep is no error
+    (tmp_path / "bad.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(ValueError, match=r"bad\.pt: not a readable checkpoint"):
+        load_torch(tmp_path / "bad.pt")
+    torch.save({"format": "something else"}, tmp_path / "other.pt")
+    with pytest.raises(ValueError, match=r"other\.pt: not a roadside\.pillars/1 checkpoint"):
+        load_torch(tmp_path / "other.pt")
+
+
+def _best_iou(gt, boxes):
+    return iou_bev(gt, boxes).max(1) if len(boxes) else np.zeros(len(gt))
+
+
+@pytest.mark.slow
+def test_tiny_overfit_detects_the_boxes(tmp_path):
+    root = write_synthetic_kitti(tmp_path / "one", {"train": 1, "test": 1}, seed=3, vehicles=5, max_distance_m=11.0)
+    res = train(small_profile(epochs=40, batch_size=1, augment=False, lr=0.005), "roadside360", root,
+                tmp_path / "run", progress=False)
+    assert res.history[-1]["loss"] < 0.2 * res.history[0]["loss"]
+    det = PillarsDetector.from_checkpoint(res.model_path)
+    ds = KittiDataset(root)
+    gt = frame_boxes(ds, "000000").boxes
+    found = det(ds.points("000000"))
+    assert len(gt) >= 4
+    iou = _best_iou(gt, found.boxes)
+    assert np.all(iou >= 0.6), iou  # every box found, in the right place, size and heading
+    assert found.scores[: len(gt)].min() > 0.3
+    files = predict_split(det, root, "train", tmp_path / "pred", progress=False)
+    back = read_labels(files[0], with_score=True)
+    assert len(back) == len(found)
+    np.testing.assert_allclose(back.lidar_boxes(ds.calib("000000").Tr_velo_to_cam)[:, :3], found.boxes[:, :3], atol=0.006)
+
+
+def test_a_failing_compile_falls_back_to_eager(synthetic_kitti, tmp_path, monkeypatch):
+    import dataclasses
+
+    from roadside.config.detect3d import Infer3DConfig
+
+    res = train(small_profile(epochs=1), "roadside360", synthetic_kitti, tmp_path / "run", progress=False)
+    eager = PillarsDetector.from_checkpoint(res.model_path)
+
+    def broken(module, **kwargs):
+        raise RuntimeError("no C++ compiler")
+
+    monkeypatch.setattr(torch, "compile", broken)
+    with pytest.warns(UserWarning, match="torch.compile failed, running eager"):
+        det = PillarsDetector.from_checkpoint(res.model_path, dataclasses.replace(Infer3DConfig(), compile=True))
+    pts = KittiDataset(synthetic_kitti).points("000001")
+    a, b = eager.network(det.pillars(pts)), det.network(det.pillars(pts))
+    assert all(torch.equal(x, y) for x, y in zip(a, b))
+
+
+def test_a_time_budget_plans_the_steps_that_fit_and_a_resume_keeps_the_plan(synthetic_kitti, tmp_path, monkeypatch):
+    import dataclasses
+
+    import roadside.detect3d.train as train_mod
+    from roadside.config.detect3d import VariantMinutes
+
+    base = small_profile(epochs=5, batch_size=1)  # 4 frames: 4 steps an epoch, 20 at most
+    budget = dataclasses.replace(base.detect3d.train, minutes=VariantMinutes(roadside360=0.05))  # 3 s
+    profile = dataclasses.replace(base, detect3d=dataclasses.replace(base.detect3d, train=budget))
+    probes = []
+
+    def probe(model, frames, budget, dev):
+        probes.append(model)
+        return 0.5  # seconds per step: (3 s - probe time) / 0.5 s -> 5 steps (the probe takes ~0 s here)
+
+    monkeypatch.setattr(train_mod, "probe_seconds_per_step", probe)
+    first = train(profile, "roadside360", synthetic_kitti, tmp_path / "run", progress=False, stop_after_epochs=1)
+    assert len(probes) == 1 and first.total_steps == 5 and first.epochs == 2 and first.steps_done == 4
+    assert not first.finished
+    monkeypatch.setattr(train_mod, "probe_seconds_per_step", lambda *a: 0.01)  # a faster machine now
+    done = train(profile, "roadside360", synthetic_kitti, tmp_path / "run", progress=False)
+    assert done.finished and done.total_steps == 5 and [h["steps"] for h in done.history] == [4, 1]
+    assert done.history[1]["frames"] == 1  # the last epoch is cut to the plan
+    saved = load_torch(tmp_path / "run/checkpoint.pt")
+    assert saved["plan"]["total_steps"] == 5 and saved["plan"]["probe_s_per_step"] == 0.5
+    assert saved["scheduler"]["last_epoch"] == 5  # the one-cycle schedule ran over exactly the plan
+
+
+def test_a_time_budget_without_a_probe_stub_times_real_steps(synthetic_kitti, tmp_path):
+    import dataclasses
+
+    from roadside.config.detect3d import VariantMinutes
+
+    base = small_profile(epochs=3, batch_size=2)
+    budget = dataclasses.replace(base.detect3d.train, minutes=VariantMinutes(roadside360=10.0))
+    profile = dataclasses.replace(base, detect3d=dataclasses.replace(base.detect3d, train=budget))
+    res = train(profile, "roadside360", synthetic_kitti, tmp_path / "run", progress=False)
+    plan = load_torch(tmp_path / "run/checkpoint.pt")["plan"]
+    assert plan["probe_s_per_step"] > 0 and plan["probe_seconds"] > 0
+    assert res.total_steps == 6 and res.finished  # 10 minutes hold the whole cap of 3 epochs x 2 steps
+    assert res.train_minutes * 60 >= plan["probe_seconds"]  # the probe is part of the time spent
+
+
+def test_ensure_trained_returns_a_finished_run_at_once_and_keys_folders_by_config_and_data(
+        synthetic_kitti, near_kitti, tmp_path, monkeypatch):
+    import dataclasses
+
+    import roadside.detect3d.train as train_mod
+    from roadside.config.detect3d import VariantMinutes
+    from roadside.detect3d.train import default_run_dir, ensure_trained
+
+    profile = small_profile(epochs=1)
+    run = ensure_trained(profile, "roadside360", synthetic_kitti, tmp_path / "run", progress=False)
+    assert run.finished
+
+    def no_step(*args, **kwargs):
+        raise AssertionError("a finished run trained again")
+
+    monkeypatch.setattr(train_mod, "_step", no_step)
+    again = ensure_trained(profile, "roadside360", synthetic_kitti, tmp_path / "run", progress=False)
+    assert again.finished and again.history == run.history
+    key = default_run_dir(profile, "roadside360", synthetic_kitti)
+    assert key.parent.name == "pillars" and key.name.startswith("roadside360-")
+    renamed = dataclasses.replace(profile, name="other")  # the profile's name is no part of the key
+    assert default_run_dir(renamed, "roadside360", synthetic_kitti) == key
+    assert default_run_dir(profile, "roadside360", near_kitti) != key  # other data
+    assert default_run_dir(small_profile(epochs=2), "roadside360", synthetic_kitti) != key  # other budget
+    faster = dataclasses.replace(profile, detect3d=dataclasses.replace(
+        profile.detect3d, train=dataclasses.replace(profile.detect3d.train, threads=1, num_workers=1)))
+    assert default_run_dir(faster, "roadside360", synthetic_kitti) == key  # how fast is not what
+    other_variant_minutes = dataclasses.replace(profile, detect3d=dataclasses.replace(
+        profile.detect3d, train=dataclasses.replace(profile.detect3d.train, minutes=VariantMinutes(paper=5.0))))
+    assert default_run_dir(other_variant_minutes, "roadside360", synthetic_kitti) == key
+    assert default_run_dir(other_variant_minutes, "paper", synthetic_kitti) != default_run_dir(
+        profile, "paper", synthetic_kitti)
+    with pytest.raises(FileNotFoundError, match="no dataset manifest"):
+        default_run_dir(profile, "roadside360", tmp_path)
