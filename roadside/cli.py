@@ -45,7 +45,8 @@ def _evaluate(args: argparse.Namespace) -> int:
     from roadside.config import ConfigError, load_profile
     from roadside.config.evaluate import EvalConfig
     from roadside.evaluate.evaluator import evaluate_dataset
-    from roadside.evaluate.report import format_table, plot_pr_curves, write_json
+    from roadside.evaluate.report import format_table, plot_pr_curves
+    from roadside.jsonio import write_json
     from roadside.kitti.errors import KittiFormatError
 
     if args.kind == "2d" and args.camera is None:
@@ -66,7 +67,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         print(f"error: {err}", file=sys.stderr)
         return 2
     print(format_table(ev))
-    write_json(ev, args.out)
+    write_json(args.out, ev.to_dict())
     print(f"wrote {args.out}")
     if args.plot:
         plot_pr_curves(ev, args.plot)

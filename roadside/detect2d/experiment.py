@@ -25,10 +25,10 @@ from roadside.detect2d.report import (
     predict_split,
     prediction_dir,
     speed,
-    write_metrics,
 )
 from roadside.detect2d.train import TrainResult, profile_run_dir, train
 from roadside.evaluate.evaluator import Evaluation
+from roadside.jsonio import write_json
 from roadside.kitti.dataset import KittiDataset
 from roadside.tables import save_table
 
@@ -110,7 +110,7 @@ def detector_report(cfg: Detect2DConfig, dataset_root: str | Path, metrics_dir: 
     metrics["train_settings"] = {k: getattr(cfg.train, k) for k in
                                  ("imgsz", "batch", "optimizer", "lr0", "precision", "mosaic", "close_mosaic",
                                   "frame_step", "time_hours")}
-    path = write_metrics(metrics, Path(metrics_dir) / "detect2d.json")
+    path = write_json(Path(metrics_dir) / "detect2d.json", metrics)
     return DetectorReport(result=result, pred_dir=pred, evaluation=ev, heights=heights, metrics=metrics, metrics_path=path)
 
 

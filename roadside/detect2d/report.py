@@ -13,7 +13,6 @@ instead of running the network.
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import os
 from collections.abc import Sequence
@@ -21,7 +20,6 @@ from pathlib import Path
 
 import numpy as np
 
-from roadside.atomic import write_text_atomic
 from roadside.config import fingerprint
 from roadside.config.detect2d import Detect2DConfig, Infer2DConfig
 from roadside.config.evaluate import EvalConfig
@@ -191,26 +189,6 @@ def detector_metrics(evaluation: Evaluation, heights: list[dict], speed_numbers:
         "ap_by_height": heights,
         "speed": speed_numbers,
     }
-
-
-def _json_ready(value):
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: _json_ready(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_ready(v) for v in value]
-    if isinstance(value, np.generic):
-        return _json_ready(value.item())
-    return value
-
-
-def write_metrics(metrics: dict, path: str | Path) -> Path:
-    """Write ``metrics`` as JSON (NaN as null), atomically; returns the path."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(path, json.dumps(_json_ready(metrics), indent=1) + "\n")
-    return path
 
 
 def showcase_frame(dataset_root: str | Path, split: str, cameras: Sequence[int] = (0, 1, 2, 3),

@@ -18,14 +18,12 @@ distance band (``0-30``, ``30-50``, ``50-100`` m from the pole) and ``overall``.
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
-from roadside.atomic import write_text_atomic
 from roadside.config import Profile, fingerprint
 from roadside.config.evaluate import EvalConfig
 from roadside.detect3d.baseline import Baseline3dConfig, detect
@@ -41,6 +39,7 @@ from roadside.detect3d.train import load_torch
 from roadside.detections.boxes3d import Detections3D
 from roadside.evaluate.evaluator import evaluate_dataset
 from roadside.geometry import points_in_boxes
+from roadside.jsonio import write_json
 from roadside.kitti.dataset import KittiDataset
 from roadside.paper import RESULTS, TABLE_5
 
@@ -186,20 +185,8 @@ def write_metrics(results_dir, name: str, entries: dict) -> Path:
     metrics = Path(results_dir.metrics) if hasattr(results_dir, "metrics") else Path(results_dir) / "metrics"
     metrics.mkdir(parents=True, exist_ok=True)
     path = metrics / f"{name}.json"
-    write_text_atomic(path, json.dumps(_json_ready(entries), indent=1, sort_keys=False) + "\n")
+    write_json(path, entries)
     return path
-
-
-def _json_ready(value):
-    if isinstance(value, dict):
-        return {str(k): _json_ready(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_ready(v) for v in value]
-    if isinstance(value, (float, np.floating)):
-        return None if math.isnan(float(value)) else float(value)
-    if isinstance(value, np.integer):
-        return int(value)
-    return value
 
 
 # --------------------------------------------------------------------------- tables

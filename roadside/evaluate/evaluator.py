@@ -70,6 +70,7 @@ from roadside.evaluate.kitti_ap import (
 )
 from roadside.evaluate.matching import frame_pairs
 from roadside.geometry import LIDAR_TO_REFERENCE_ROTATION
+from roadside.jsonio import json_ready
 from roadside.kitti.dataset import KittiDataset
 from roadside.kitti.errors import KittiFormatError
 from roadside.kitti.labels import KittiLabels, read_labels
@@ -138,21 +139,6 @@ class ClassResult:
 def _mean(values: list[float]) -> float:
     finite = [v for v in values if not math.isnan(v)]
     return float(np.mean(finite)) if finite else float("nan")
-
-
-def _clean(value):
-    """JSON-ready: NaN -> None, numpy -> Python, arrays -> rounded lists."""
-    if isinstance(value, dict):
-        return {str(k): _clean(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_clean(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return [_clean(v) for v in value.tolist()]
-    if isinstance(value, (float, np.floating)):
-        return None if math.isnan(value) else round(float(value), 6)
-    if isinstance(value, np.integer):
-        return int(value)
-    return value
 
 
 @dataclass(frozen=True)
@@ -252,7 +238,7 @@ class Evaluation:
         out["variants"] = {f"{t:g}": {"ap_r40": self.ap_r40(t), "ap_r11": self.ap_r11(t), "recall": self.recall(t)}
                            for t in self.iou_thresholds[1:]}
         out["results"] = [_result_dict(r) for r in self.results]
-        return _clean(out)
+        return json_ready(out)
 
 
 def _result_dict(r: ClassResult) -> dict:

@@ -3,11 +3,10 @@ precision-recall plots (PNG)."""
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
-from roadside.atomic import write_text_atomic, write_with
+from roadside.atomic import write_with
 from roadside.evaluate.evaluator import Evaluation
 
 
@@ -51,13 +50,6 @@ def format_table(ev: Evaluation) -> str:
         for c in ev.classes:
             lines.append(row(f"  {c}", ev.result(c).ap_r40()))
     return "\n".join(lines)
-
-
-def write_json(ev: Evaluation, path: str | Path) -> None:
-    """Write :meth:`Evaluation.to_dict` as JSON, atomically (folders are created)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(path, json.dumps(ev.to_dict(), indent=1) + "\n")
 
 
 def plot_pr_curves(ev: Evaluation, path: str | Path, class_name: str | None = None) -> None:

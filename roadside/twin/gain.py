@@ -34,7 +34,6 @@ Class-agnostic: every detection and every ground-truth object is a "vehicle" (th
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -42,7 +41,6 @@ from pathlib import Path
 
 import numpy as np
 
-from roadside.atomic import write_text_atomic
 from roadside.config import Profile, RigConfig, to_dict
 from roadside.config.fusion import FusionConfig, GainConfig
 from roadside.detections.frames import (
@@ -55,6 +53,7 @@ from roadside.evaluate.iou import iou_bev_pairs
 from roadside.evaluate.matching import frame_pairs, greedy_assign
 from roadside.fusion.fuse import fuse_frame
 from roadside.fusion.sensors import SensorGeometry
+from roadside.jsonio import json_ready, write_json
 from roadside.kitti.calib import Calib
 from roadside.kitti.dataset import KittiDataset
 from roadside.twin.truth import FrameTruth, frame_truth
@@ -254,18 +253,6 @@ def _prf(c: Counts) -> dict[str, float]:
     return {"precision": c.precision, "recall": c.recall, "f1": c.f1}
 
 
-def _clean(value):
-    if isinstance(value, dict):
-        return {str(k): _clean(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_clean(v) for v in value]
-    if isinstance(value, (float, np.floating)):
-        return None if math.isnan(value) else round(float(value), 4)
-    if isinstance(value, np.integer):
-        return int(value)
-    return value
-
-
 @dataclass(frozen=True)
 class GainReport:
     """Everything :func:`measure_gain` found.
@@ -361,7 +348,7 @@ class GainReport:
             "sweep": {"rows": list(self.sweep), "best_fused": self.best_fused()},
             "fusion_config": to_dict(cfg),
         }
-        return _clean(out)
+        return json_ready(out)
 
 
 def measure_gain(
@@ -462,5 +449,5 @@ def write_gain(report: GainReport, path: str | Path) -> Path:
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(path, json.dumps(report.to_dict(), indent=1, sort_keys=False) + "\n")
+    write_json(path, report.to_dict())
     return path

@@ -1,6 +1,5 @@
 """Held-out scoring of the camera detector: all cameras together, AP by box height, the metrics file."""
 
-import json
 import math
 
 import numpy as np
@@ -14,7 +13,6 @@ from roadside.detect2d.report import (
     evaluate_cameras,
     prediction_dir,
     showcase_frame,
-    write_metrics,
 )
 from roadside.kitti.dataset import KittiDataset
 from roadside.kitti.labels import KittiLabels, write_labels
@@ -92,12 +90,6 @@ def test_ap_by_height_counts_each_band_and_blames_only_the_band_missed(tmp_path)
     # the other bands are whole: the displaced small boxes score below every true detection here
     assert rows[2]["ap50"] == pytest.approx(100) and rows[3]["ap50"] == pytest.approx(100)
     assert len(rows) == len(HEIGHT_BANDS_PX)
-
-
-def test_metrics_file_has_no_nan(tmp_path):
-    path = write_metrics({"ap50": float("nan"), "kitti_ap_r40": {"easy": np.float64(80.5)}, "rows": [float("inf")]},
-                         tmp_path / "m" / "detect2d.json")
-    assert json.loads(path.read_text()) == {"ap50": None, "kitti_ap_r40": {"easy": 80.5}, "rows": [None]}
 
 
 def test_showcase_frame_has_small_and_occluded_vehicles(tmp_path):

@@ -8,7 +8,8 @@ from roadside.cli import main
 from roadside.config import RigConfig
 from roadside.config.evaluate import EvalConfig
 from roadside.evaluate.evaluator import evaluate, evaluate_dataset
-from roadside.evaluate.report import format_table, plot_pr_curves, write_json
+from roadside.evaluate.report import format_table, plot_pr_curves
+from roadside.jsonio import write_json
 from roadside.kitti.calib import calib_from_rig, format_calib
 from roadside.kitti.errors import KittiFormatError
 from roadside.kitti.labels import KittiLabels, write_labels
@@ -172,7 +173,7 @@ def test_report_of_per_type_evaluation(tmp_path):
                   config=EvalConfig(per_type=True))
     text = format_table(ev)
     assert "per class" in text and "Truck" in text
-    write_json(ev, tmp_path / "a" / "b.json")
+    write_json(tmp_path / "a" / "b.json", ev.to_dict())
     data = json.loads((tmp_path / "a" / "b.json").read_text())
     assert [r["class"] for r in data["results"]] == ["Car", "Car", "Van", "Van", "Truck", "Truck", "Bus", "Bus"]
     plot_pr_curves(ev, tmp_path / "pr.png", class_name="Bus")
