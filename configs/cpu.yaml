@@ -50,14 +50,14 @@ fusion:
   min_lidar_score: 0.3      # PointPillars' boxes enter the fusion from 0.3
   min_camera_score: 0.25    # YOLO's usual predict confidence
   absorb_iou: 0.3
-# PointPillars: both variants train under one budget, timed: make reproduce must stay within 3 hours
-# with YOLO's hour and the simulation, so roadside360 gets 50 minutes and the paper variant (twice the
-# cells per sweep, so about 4x fewer steps) 25. train() times a few steps first and plans the steps that
-# fit (epochs is the cap); the one-cycle schedule spans exactly those steps.
+# PointPillars: budgets in optimiser steps, so make reproduce plans the same run on any machine. The
+# numbers are the plans of the committed run (then timed: 50 and 25 minutes here), so its weights and
+# results reproduce: roadside360 3,275 steps (~17 epochs); the paper variant 157 (under one epoch, 0.16 m
+# pillars cost 5-9 s a step on one core), which is why its Table 4 row says nothing yet (issue 11).
 detect3d:
   train:
     threads: 1            # beside another job, 2 torch threads wait on each other: 7 s a step, against 1.3 s on 1
     epochs: 40
-    minutes:
-      roadside360: 50
-      paper: 25
+    steps:                # optimiser steps (batch 4): the same plan on any machine; what the committed run got
+      roadside360: 3275
+      paper: 157

@@ -9,7 +9,7 @@ Two axes, combined by name at run time:
   trained model carries its own geometry.
 * **profile** -- ``configs/{smoke,cpu,paper}.yaml``. Its ``detect3d`` section holds both variants
   (each may be overridden field by field) and *one* training budget (:class:`Train3DConfig`: epochs,
-  or minutes per variant (:class:`VariantMinutes`), frames, batch, learning rate, augmentation) and
+  or optimiser steps per variant (:class:`VariantSteps`), frames, batch, learning rate, augmentation) and
   inference settings (:class:`Infer3DConfig`) that apply to whichever variant is trained.
 
 So "``roadside360`` trained under the ``cpu`` profile" is ``load_profile("cpu").detect3d`` with
@@ -246,22 +246,22 @@ class LossConfig:
 
 
 @dataclass(frozen=True)
-class VariantMinutes:
-    """A wall-clock training budget per variant, in minutes; ``None`` trains the whole ``epochs``.
+class VariantSteps:
+    """A training budget per variant in optimiser steps; ``None`` trains the whole ``epochs``.
 
-    With a time budget, :func:`roadside.detect3d.train.train` times a few training steps on a
-    throw-away copy of the model before it starts (data loading included), plans as many steps as fit
-    (never more than ``epochs`` epochs), and lays the one-cycle schedule over exactly those steps; the
-    plan is saved with the run, so a resumed run keeps it and the same plan gives the same weights.
+    A budget in steps gives the same plan, and with the same seed and thread count the same
+    weights, on any machine: the one-cycle schedule is laid over exactly these steps (the last
+    epoch may be partial). How long the steps took is reported (``train_minutes``), never planned.
     """
 
-    paper: float | None = None
-    roadside360: float | None = None
+    paper: int | None = None
+    roadside360: int | None = None
 
     def __post_init__(self) -> None:
         for name in VARIANTS:
             value = getattr(self, name)
-            _check(value is None or 0 < value <= 10_000, f"minutes.{name}", f"must be in (0, 10000] or null, got {value}")
+            _check(value is None or 1 <= value <= 10_000_000, f"steps.{name}",
+                   f"must be in [1, 10000000] or null, got {value}")
 
 
 @dataclass(frozen=True)
@@ -269,9 +269,8 @@ class Train3DConfig:
     """The training budget and optimiser (defaults: Table 5's lr 0.003, batch 4, 80 epochs).
 
     AdamW with weight decay and a one-cycle schedule (peak ``lr`` after ``pct_start`` of the steps),
-    as OpenPCDet trains PointPillars. The budget is ``epochs`` passes over the training frames, or,
-    for a variant with a time budget in ``minutes``, as many steps as fit in it (at most ``epochs``
-    epochs; see :class:`VariantMinutes`). ``max_train_frames`` (None = the whole train split) takes an
+    as OpenPCDet trains PointPillars. The budget is ``epochs`` passes over the training frames or,
+    for a variant with a budget in ``steps`` (:class:`VariantSteps`), exactly that many optimiser steps. ``max_train_frames`` (None = the whole train split) takes an
     evenly spaced subset of the split, so a small budget still sees every scenario. Boxes with fewer
     than ``min_points_per_box`` LiDAR returns (``meta/ID.json``) are not trained on. ``bf16`` runs
     forward and backward under bf16 autocast (AMX on this CPU; on a GPU, bf16 where supported).
@@ -280,7 +279,7 @@ class Train3DConfig:
     """
 
     epochs: int = 80
-    minutes: VariantMinutes = field(default_factory=VariantMinutes)
+    steps: VariantSteps = field(default_factory=VariantSteps)
     batch_size: int = 4
     lr: float = 0.003
     weight_decay: float = 0.01
@@ -310,9 +309,9 @@ class Train3DConfig:
         _check(self.num_workers >= 0, "num_workers", "must be >= 0")
         _check(self.threads >= 0, "threads", "must be >= 0 (0: torch's default)")
 
-    def minutes_for(self, variant_name: str) -> float | None:
-        """The time budget of variant ``variant_name`` (minutes), None for an epoch budget."""
-        return getattr(self.minutes, variant_name)
+    def steps_for(self, variant_name: str) -> int | None:
+        """The step budget of variant ``variant_name``, None for an epoch budget."""
+        return getattr(self.steps, variant_name)
 
 
 @dataclass(frozen=True)

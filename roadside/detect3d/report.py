@@ -258,10 +258,10 @@ def table5_rows(paper_profile: Profile, cpu_profile: Profile, cpu_runs: dict | N
         rows.append(row)
 
     def epochs(profile: Profile, v: str):
-        minutes = profile.detect3d.train.minutes_for(v)
-        if minutes is None:
+        steps = profile.detect3d.train.steps_for(v)
+        if steps is None:
             return profile.detect3d.train.epochs
-        text = f"{minutes:g} min budget (cap {profile.detect3d.train.epochs} epochs)"
+        text = f"{steps:,} steps budget"
         run = (cpu_runs or {}).get(v) if profile is cpu_profile else None
         if run is not None:
             text += f": {run.epochs_done} epochs, {run.steps_done} steps"

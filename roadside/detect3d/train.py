@@ -11,16 +11,21 @@ Every file is written atomically (``roadside.atomic``); a run killed at any poin
 last finished epoch and ends with the same weights as an uninterrupted one. Checkpoints hold only
 tensors and plain data and are read with ``torch.load(..., weights_only=True)``.
 
-The budget is ``epochs`` epochs or, with a time budget (``Train3DConfig.minutes``), the steps that fit
-in it: a probe times a few steps on a throw-away copy of the model, the plan (total steps, epochs, the
-last one possibly partial) is fixed once and saved, and the one-cycle schedule runs over exactly those
-steps. Same plan and seed, same weights; a resumed run keeps its plan. :func:`default_run_dir` keys a
-run folder by variant, budget and data, and :func:`ensure_trained` returns a finished run at once.
+The budget is ``epochs`` epochs or, for a variant with a step budget (``Train3DConfig.steps``),
+exactly that many optimiser steps (the last epoch possibly partial); the one-cycle schedule runs over
+exactly the planned steps. A budget never depends on the machine: the same profile, seed and thread
+count give the same weights anywhere; the time a run took is reported, not planned. A resumed run
+keeps its plan. :func:`default_run_dir` keys a run folder by variant, budget and data, and
+:func:`ensure_trained` returns a finished run at once.
+
+One job per function: :func:`run_signature` (what decides the weights), :func:`plan_steps` (the
+budget as steps), :func:`resume_state` / :func:`save_epoch` (checkpoints), :func:`train_epoch` (the
+loop over one epoch's batches); :func:`train` puts them together with torch's thread count set for
+the run and restored after.
 """
 
 from __future__ import annotations
 
-import copy
 import csv
 import hashlib
 import io
@@ -51,6 +56,7 @@ from roadside.detect3d.pointpillars.data import (
 )
 from roadside.detect3d.pointpillars.loss import pointpillars_loss
 from roadside.detect3d.pointpillars.model import PointPillars
+from roadside.detect3d.speed import torch_threads
 from roadside.digest import file_sha256
 from roadside.kitti.dataset import KittiDataset
 from roadside.paths import BUILD_DIR
@@ -64,8 +70,8 @@ LOSS_COLUMNS = ("epoch", "steps", "frames", "loss", "cls_loss", "box_loss", "dir
 class TrainResult:
     """What a finished (or stopped) training call leaves: paths, the plan and the loss history (one dict per epoch).
 
-    ``epochs`` and ``total_steps`` are the plan (for a time budget, what fitted in it); ``train_minutes``
-    is the wall-clock time spent training, the timing probe included.
+    ``epochs`` and ``total_steps`` are the plan; ``train_minutes`` is the wall-clock time the steps took
+    (a report: it plans nothing).
     """
 
     run_dir: Path
@@ -119,23 +125,13 @@ def _loss_csv(history: list[dict]) -> str:
     return buf.getvalue()
 
 
-#: Steps of the timing probe of a time budget: the first ones warm the kernels up and are not timed.
-PROBE_WARMUP_STEPS = 2
-PROBE_TIMED_STEPS = 6
+def plan_steps(steps: int | None, epochs: int, steps_per_epoch: int) -> int:
+    """Training steps of a budget: ``steps`` when the variant has a step budget, else ``epochs`` whole epochs.
 
-
-def plan_steps(minutes: float | None, cap_steps: int, s_per_step: float | None, spent_s: float = 0.0) -> int:
-    """Training steps of a budget: all ``cap_steps`` without a time budget, else as many of
-    ``s_per_step`` seconds as fit in ``minutes`` after ``spent_s`` seconds already used (at least 1).
-
-    >>> plan_steps(None, 2000, None), plan_steps(50, 2000, 1.5), plan_steps(50, 2000, 1.5, spent_s=30), plan_steps(50, 1000, 1.5)
-    (2000, 2000, 1980, 1000)
+    >>> plan_steps(None, 40, 190), plan_steps(3275, 40, 190)
+    (7600, 3275)
     """
-    if minutes is None:
-        return int(cap_steps)
-    if not s_per_step or s_per_step <= 0:
-        raise ValueError(f"a time budget needs a positive time per step, got {s_per_step}")
-    return int(max(1, min(cap_steps, math.floor((60.0 * minutes - spent_s) / s_per_step))))
+    return int(steps) if steps is not None else int(epochs) * int(steps_per_epoch)
 
 
 def _step(model, optimizer, batch, dev, budget):
@@ -163,28 +159,6 @@ def _loader(frames, batches, budget):
     return torch.utils.data.DataLoader(frames, batch_sampler=batches, collate_fn=collate, num_workers=budget.num_workers)
 
 
-def probe_seconds_per_step(model: PointPillars, frames: PillarFrames, budget, dev: torch.device) -> float:
-    """Median seconds of a training step (data loading included) on a throw-away copy of ``model``.
-
-    Runs :data:`PROBE_WARMUP_STEPS` + :data:`PROBE_TIMED_STEPS` steps on the first batches of epoch 0
-    (cycled if the split has fewer) and times the last :data:`PROBE_TIMED_STEPS`; ``model`` itself,
-    its BatchNorm statistics included, is left untouched.
-    """
-    twin = copy.deepcopy(model).train()
-    opt = torch.optim.AdamW(twin.parameters(), lr=budget.lr, weight_decay=budget.weight_decay)
-    batches = _epoch_batches(len(frames), budget.batch_size, budget.seed, 0)
-    n = PROBE_WARMUP_STEPS + PROBE_TIMED_STEPS
-    batches = (batches * n)[:n]
-    times = []
-    it = iter(_loader(frames, batches, budget))
-    for i in range(n):
-        t0 = time.perf_counter()
-        _step(twin, opt, next(it), dev, budget)
-        if i >= PROBE_WARMUP_STEPS:
-            times.append(time.perf_counter() - t0)
-    return float(np.median(times))
-
-
 def data_fingerprint(data_root: str | Path) -> str:
     """A short hash of a dataset folder's ``manifest.json`` (what identifies the simulated data)."""
     path = Path(data_root) / "manifest.json"
@@ -194,15 +168,25 @@ def data_fingerprint(data_root: str | Path) -> str:
 
 
 def run_key(profile: Profile, variant_name: str, data_root: str | Path) -> dict:
-    """What decides a run's weights: the variant, the budget (this variant's minutes only) and the data.
-
-    ``num_workers`` and ``threads`` change how fast a run goes, not what it learns, and are left out.
-    """
+    """What decides a run's folder: the variant, the budget (this variant's steps only) and the data."""
     cfg = profile.detect3d
-    variant, budget = cfg.variant(variant_name), cfg.train
-    train_dict = {k: v for k, v in to_dict(budget).items() if k not in ("num_workers", "threads", "minutes")}
-    return {"variant_name": variant_name, "variant": to_dict(variant), "train": train_dict,
-            "minutes": budget.minutes_for(variant_name), "data": data_fingerprint(data_root)}
+    return {"variant_name": variant_name, "variant": to_dict(cfg.variant(variant_name)),
+            "train": _budget_dict(cfg.train), "steps": cfg.train.steps_for(variant_name),
+            "data": data_fingerprint(data_root)}
+
+
+def _budget_dict(budget) -> dict:
+    """The budget's settings that decide the weights: ``num_workers`` and ``threads`` change how fast a run
+    goes, not what it learns (samples are seeded by ``(seed, epoch, index)``); ``steps`` is per variant."""
+    return {k: v for k, v in to_dict(budget).items() if k not in ("num_workers", "threads", "steps")}
+
+
+def run_signature(profile: Profile, variant_name: str, frame_ids: list[str], anchors: AnchorSet) -> dict:
+    """What decides a run's weights, stored in its checkpoint: a checkpoint resumes only the same run."""
+    cfg = profile.detect3d
+    return {"variant_name": variant_name, "variant": to_dict(cfg.variant(variant_name)),
+            "train": _budget_dict(cfg.train), "steps": cfg.train.steps_for(variant_name),
+            "anchors": anchors.to_dict(), "frames_sha256": hashlib.sha256("\n".join(frame_ids).encode()).hexdigest()}
 
 
 def default_run_dir(profile: Profile, variant_name: str, data_root: str | Path) -> Path:
@@ -214,6 +198,58 @@ def default_run_dir(profile: Profile, variant_name: str, data_root: str | Path) 
     """
 
     return BUILD_DIR / "pillars" / f"{variant_name}-{fingerprint(run_key(profile, variant_name, data_root))}"
+
+
+def resume_state(run_dir: Path, signature: dict, dev: torch.device) -> dict | None:
+    """The checkpoint of ``run_dir`` to resume from (None for a new run).
+
+    Raises ValueError when it belongs to another run (variant, budget, anchors or frames differ).
+    """
+    path = run_dir / "checkpoint.pt"
+    if not path.is_file():
+        return None
+    ckpt = load_torch(path, dev)
+    if ckpt["signature"] != signature:
+        raise ValueError(f"{run_dir}: holds a checkpoint of a different run (variant, budget, anchors or "
+                         "training frames differ); use another run folder or delete it")
+    return ckpt
+
+
+def save_epoch(run_dir: Path, model: PointPillars, optimizer, scheduler, record: dict, resume: dict,
+               history: list[dict]) -> None:
+    """After an epoch: ``model.pt`` (what ``predict`` loads), ``checkpoint.pt`` (the resume point) and
+    ``loss.csv``, each written atomically, the checkpoint after the model."""
+    state = {k: v.contiguous() for k, v in model.state_dict().items()}
+    save_torch(run_dir / "model.pt", {"format": FORMAT, **record, "model": state})
+    save_torch(run_dir / "checkpoint.pt", {"format": FORMAT, **resume, "history": history, "model": state,
+                                           "optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict()})
+    write_text_atomic(run_dir / "loss.csv", _loss_csv(history))
+
+
+def train_epoch(model: PointPillars, optimizer, scheduler, loader, num_batches: int, dev: torch.device, budget,
+                desc: str, progress: bool) -> dict:
+    """One epoch's steps (a scheduler step after each); returns the epoch's mean losses, frames and
+    positives, the last learning rate and the seconds it took."""
+    t0 = time.perf_counter()
+    model.train()
+    sums = {"loss": 0.0, "cls_loss": 0.0, "box_loss": 0.0, "dir_loss": 0.0, "pos": 0, "frames": 0}
+    bar = tqdm(loader, total=num_batches, disable=not progress, leave=False, desc=desc)
+    for batch in bar:
+        parts = _step(model, optimizer, batch, dev, budget)
+        scheduler.step()
+        n = batch["batch_size"]
+        sums["loss"] += float(parts.total.detach()) * n
+        sums["cls_loss"] += parts.cls * n
+        sums["box_loss"] += parts.box * n
+        sums["dir_loss"] += parts.dir * n
+        sums["pos"] += parts.num_pos
+        sums["frames"] += n
+        bar.set_postfix(loss=f"{float(parts.total.detach()):.3f}")
+    seen = max(sums["frames"], 1)
+    return {"steps": num_batches, "frames": sums["frames"], "loss": sums["loss"] / seen,
+            "cls_loss": sums["cls_loss"] / seen, "box_loss": sums["box_loss"] / seen,
+            "dir_loss": sums["dir_loss"] / seen, "positives_per_frame": sums["pos"] / seen,
+            "lr": float(scheduler.get_last_lr()[0]), "seconds": time.perf_counter() - t0}
 
 
 def train(
@@ -228,7 +264,7 @@ def train(
     """Train variant ``variant_name`` of ``profile.detect3d`` under its budget ``profile.detect3d.train``.
 
     Args:
-        profile: gives the variant, the budget (epochs or minutes, frames, batch, lr, augmentation) and the seed.
+        profile: gives the variant, the budget (epochs or steps, frames, batch, lr, augmentation) and the seed.
         variant_name: ``"paper"`` or ``"roadside360"``.
         data_root: a dataset folder (``KittiDataset`` layout); trains on its ``train`` split.
         run_dir: the run folder (created; resumed from if it holds a checkpoint of the same run; a
@@ -238,15 +274,21 @@ def train(
         stop_after_epochs: return once this many epochs are done in total (the run stays resumable);
             None trains to the end of the plan.
 
+    torch runs on ``budget.threads`` CPU threads (0: as it is) inside and is set back after.
+
     Raises:
         ValueError: ``run_dir`` holds a checkpoint of a different run (variant, budget, anchors or frames).
     """
+    budget = profile.detect3d.train
+    with torch_threads(budget.threads):
+        return _train(profile, variant_name, data_root, Path(run_dir), torch.device(device), progress,
+                      stop_after_epochs)
+
+
+def _train(profile: Profile, variant_name: str, data_root: str | Path, run_dir: Path, dev: torch.device,
+           progress: bool, stop_after_epochs: int | None) -> TrainResult:
     cfg = profile.detect3d
     variant, budget = cfg.variant(variant_name), cfg.train
-    minutes = budget.minutes_for(variant_name)
-    if budget.threads:
-        torch.set_num_threads(budget.threads)
-    run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     dataset = KittiDataset(data_root)
     frame_ids = subsample_frames(dataset.frame_ids("train"), budget.max_train_frames)
@@ -254,43 +296,24 @@ def train(
         raise ValueError(f"{data_root}: the train split is empty")
     boxes, types = training_boxes(dataset, frame_ids, budget.min_points_per_box)
     anchors = anchor_sizes_from_labels(boxes, types, variant.anchors)
-    # what decides the weights (the worker and thread counts do not: samples are seeded by (seed, epoch, index))
-    budget_dict = {k: v for k, v in to_dict(budget).items() if k not in ("num_workers", "threads", "minutes")}
-    signature = {"variant_name": variant_name, "variant": to_dict(variant), "train": budget_dict,
-                 "minutes": minutes, "anchors": anchors.to_dict(),
-                 "frames_sha256": hashlib.sha256("\n".join(frame_ids).encode()).hexdigest()}
-    dev = torch.device(device)
+    signature = run_signature(profile, variant_name, frame_ids, anchors)
     model = build_model(variant, anchors, budget.seed).to(dev)
     if dev.type == "cpu":
         model = model.to(memory_format=torch.channels_last)
     nf = len(frame_ids)
     steps_per_epoch = math.ceil(nf / budget.batch_size)
-    cap_steps = budget.epochs * steps_per_epoch
-    ckpt_path, model_path = run_dir / "checkpoint.pt", run_dir / "model.pt"
-    history: list[dict] = []
-    start_epoch, elapsed, plan, ckpt = 0, 0.0, None, None
-    if ckpt_path.is_file():
-        ckpt = load_torch(ckpt_path, dev)
-        if ckpt["signature"] != signature:
-            raise ValueError(f"{run_dir}: holds a checkpoint of a different run (variant, budget, anchors or "
-                             "training frames differ); use another run folder or delete it")
+    ckpt = resume_state(run_dir, signature, dev)
+    if ckpt is None:
+        total = plan_steps(budget.steps_for(variant_name), budget.epochs, steps_per_epoch)
+        plan = {"total_steps": total, "epochs": math.ceil(total / steps_per_epoch)}
+        start_epoch, elapsed, history = 0, 0.0, []
+    else:
         plan = dict(ckpt["plan"])
         start_epoch, elapsed, history = int(ckpt["epoch"]), float(ckpt["elapsed_s"]), list(ckpt["history"])
+    total_steps, n_epochs = int(plan["total_steps"]), int(plan["epochs"])
 
     grid = anchor_grid(anchors, variant)
     frames = PillarFrames(data_root, frame_ids, variant, grid, budget.augment, budget.seed, budget.min_points_per_box)
-    if plan is None:
-        s_per_step = probe_s = None
-        if minutes is not None:
-            t0 = time.perf_counter()
-            s_per_step = probe_seconds_per_step(model, frames, budget, dev)
-            probe_s = time.perf_counter() - t0
-            elapsed = probe_s
-        total = plan_steps(minutes, cap_steps, s_per_step, elapsed)
-        plan = {"total_steps": total, "epochs": math.ceil(total / steps_per_epoch), "minutes": minutes,
-                "probe_s_per_step": s_per_step, "probe_seconds": probe_s}
-    total_steps, n_epochs = int(plan["total_steps"]), int(plan["epochs"])
-
     optimizer = torch.optim.AdamW(model.parameters(), lr=budget.lr, weight_decay=budget.weight_decay)
     scheduler = torch.optim.lr_scheduler.OneCycleLR(
         optimizer, max_lr=budget.lr, total_steps=total_steps, pct_start=budget.pct_start,
@@ -301,47 +324,24 @@ def train(
         scheduler.load_state_dict(ckpt["scheduler"])
     write_text_atomic(run_dir / "run.json", json.dumps(
         {**signature, "profile": profile.name, "data_root": str(data_root), "data": data_fingerprint(data_root),
-         "train_frames": nf, "steps_per_epoch": steps_per_epoch, "plan": plan, "device": device}, indent=1) + "\n")
+         "train_frames": nf, "steps_per_epoch": steps_per_epoch, "plan": plan, "device": str(dev)}, indent=1) + "\n")
 
     steps_done = sum(int(h["steps"]) for h in history)
     last_epoch = n_epochs if stop_after_epochs is None else min(n_epochs, stop_after_epochs)
     for epoch in range(start_epoch, last_epoch):
-        t0 = time.perf_counter()
         batches = _epoch_batches(nf, budget.batch_size, budget.seed, epoch)[: total_steps - steps_done]
-        model.train()
-        sums = {"loss": 0.0, "cls_loss": 0.0, "box_loss": 0.0, "dir_loss": 0.0, "pos": 0, "frames": 0}
-        bar = tqdm(_loader(frames, batches, budget), total=len(batches), disable=not progress, leave=False,
-                   desc=f"train3d {variant_name} epoch {epoch + 1}/{n_epochs}")
-        for batch in bar:
-            parts = _step(model, optimizer, batch, dev, budget)
-            scheduler.step()
-            n = batch["batch_size"]
-            sums["loss"] += float(parts.total.detach()) * n
-            sums["cls_loss"] += parts.cls * n
-            sums["box_loss"] += parts.box * n
-            sums["dir_loss"] += parts.dir * n
-            sums["pos"] += parts.num_pos
-            sums["frames"] += n
-            bar.set_postfix(loss=f"{float(parts.total.detach()):.3f}")
-        seconds = time.perf_counter() - t0
-        elapsed += seconds
+        row = train_epoch(model, optimizer, scheduler, _loader(frames, batches, budget), len(batches), dev, budget,
+                          f"train3d {variant_name} epoch {epoch + 1}/{n_epochs}", progress)
+        elapsed += row["seconds"]
         steps_done += len(batches)
-        seen = max(sums["frames"], 1)
-        history.append({"epoch": epoch + 1, "steps": len(batches), "frames": sums["frames"],
-                        "loss": sums["loss"] / seen, "cls_loss": sums["cls_loss"] / seen,
-                        "box_loss": sums["box_loss"] / seen, "dir_loss": sums["dir_loss"] / seen,
-                        "positives_per_frame": sums["pos"] / seen, "lr": float(scheduler.get_last_lr()[0]),
-                        "seconds": seconds})
-        state = {k: v.contiguous() for k, v in model.state_dict().items()}
-        save_torch(model_path, {"format": FORMAT, "variant_name": variant_name, "variant": to_dict(variant),
-                                "anchors": anchors.to_dict(), "model": state, "epochs": epoch + 1,
-                                "steps": steps_done, "total_steps": total_steps, "train_frames": nf,
-                                "train_minutes": elapsed / 60, "profile": profile.name})
-        save_torch(ckpt_path, {"format": FORMAT, "signature": signature, "plan": plan, "epoch": epoch + 1,
-                               "elapsed_s": elapsed, "history": history, "model": state,
-                               "optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict()})
-        write_text_atomic(run_dir / "loss.csv", _loss_csv(history))
-    return TrainResult(run_dir=run_dir, model_path=model_path, epochs_done=len(history), epochs=n_epochs,
+        history.append({"epoch": epoch + 1, **row})
+        save_epoch(run_dir, model, optimizer, scheduler,
+                   record={"variant_name": variant_name, "variant": to_dict(variant), "anchors": anchors.to_dict(),
+                           "epochs": epoch + 1, "steps": steps_done, "total_steps": total_steps, "train_frames": nf,
+                           "train_minutes": elapsed / 60, "profile": profile.name},
+                   resume={"signature": signature, "plan": plan, "epoch": epoch + 1, "elapsed_s": elapsed},
+                   history=history)
+    return TrainResult(run_dir=run_dir, model_path=run_dir / "model.pt", epochs_done=len(history), epochs=n_epochs,
                        train_frames=nf, train_minutes=elapsed / 60, history=history, steps_done=steps_done,
                        total_steps=total_steps)
 

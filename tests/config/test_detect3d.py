@@ -65,19 +65,22 @@ def test_unknown_variant_and_round_trip():
     assert back == v and isinstance(back, Roadside360Variant)
 
 
-def test_time_budgets_per_variant():
+def test_step_budgets_per_variant():
     cpu = load_profile("cpu").detect3d.train
-    assert cpu.minutes_for("roadside360") is not None and cpu.minutes_for("paper") is not None
-    assert cpu.minutes_for("paper") < cpu.minutes_for("roadside360")  # make reproduce fits in 3 hours
+    # the plans of the committed cpu run, now fixed: the same on any machine
+    assert cpu.steps_for("roadside360") == 3275 and cpu.steps_for("paper") == 157
     paper = load_profile("paper").detect3d.train
-    assert paper.minutes_for("paper") is None and paper.epochs == 80  # Table 5: epochs, not minutes
+    assert paper.steps_for("paper") is None and paper.epochs == 80  # Table 5: epochs
 
 
-def test_bad_minutes_name_the_key(tmp_path):
+def test_bad_steps_name_the_key(tmp_path):
     f = tmp_path / "bad.yaml"
-    f.write_text("detect3d:\n  train:\n    minutes: {roadside360: -5}\n")
-    with pytest.raises(ConfigError, match=r"minutes\.roadside360: must be in"):
+    f.write_text("detect3d:\n  train:\n    steps: {roadside360: -5}\n")
+    with pytest.raises(ConfigError, match=r"steps\.roadside360: must be in"):
         load_profile(f)
-    f.write_text("detect3d:\n  train:\n    minutes: {kitti: 5}\n")
-    with pytest.raises(ConfigError, match=r"detect3d\.train\.minutes\.kitti: unknown key"):
+    f.write_text("detect3d:\n  train:\n    steps: {roadside360: 2.5}\n")
+    with pytest.raises(ConfigError, match=r"steps\.roadside360: expected an integer"):
+        load_profile(f)
+    f.write_text("detect3d:\n  train:\n    steps: {kitti: 5}\n")
+    with pytest.raises(ConfigError, match=r"detect3d\.train\.steps\.kitti: unknown key"):
         load_profile(f)

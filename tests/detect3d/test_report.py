@@ -163,7 +163,7 @@ def test_table5_rows_come_from_the_configs():
     assert pp["learning rate"]["paper (Table 5)"] == TABLE_5["PointPillars"]["lr"] == pp["learning rate"]["ours, paper profile"]
     assert pp["point cloud range [m]"]["ours, paper profile"] == TABLE_5["PointPillars"]["range_m"]
     assert pp["epochs"]["ours, paper profile"] == 80
-    assert "min budget" in pp["epochs"]["ours, cpu profile, paper variant"]
+    assert pp["epochs"]["ours, cpu profile, paper variant"] == "157 steps budget"
     assert pp["epochs"]["ours, cpu profile, roadside360 variant"].endswith("11 epochs, 2150 steps")
     yolo = {r["parameter"]: r for r in rows if r["detector"] == "YOLOv5"}
     assert yolo["epochs"]["paper (Table 5)"] == 300 and yolo["classes"]["ours, paper profile"] == 1

@@ -107,47 +107,52 @@ def test_a_failing_compile_falls_back_to_eager(synthetic_kitti, tmp_path, monkey
     assert all(torch.equal(x, y) for x, y in zip(a, b))
 
 
-def test_a_time_budget_plans_the_steps_that_fit_and_a_resume_keeps_the_plan(synthetic_kitti, tmp_path, monkeypatch):
+def test_a_step_budget_is_the_plan_and_a_resume_keeps_it(synthetic_kitti, tmp_path):
     import dataclasses
 
-    import roadside.detect3d.train as train_mod
-    from roadside.config.detect3d import VariantMinutes
+    from roadside.config.detect3d import VariantSteps
 
-    base = small_profile(epochs=5, batch_size=1)  # 4 frames: 4 steps an epoch, 20 at most
-    budget = dataclasses.replace(base.detect3d.train, minutes=VariantMinutes(roadside360=0.05))  # 3 s
+    base = small_profile(epochs=5, batch_size=1)  # 4 frames: 4 steps an epoch
+    budget = dataclasses.replace(base.detect3d.train, steps=VariantSteps(roadside360=5))
     profile = dataclasses.replace(base, detect3d=dataclasses.replace(base.detect3d, train=budget))
-    probes = []
-
-    def probe(model, frames, budget, dev):
-        probes.append(model)
-        return 0.5  # seconds per step: (3 s - probe time) / 0.5 s -> 5 steps (the probe takes ~0 s here)
-
-    monkeypatch.setattr(train_mod, "probe_seconds_per_step", probe)
     first = train(profile, "roadside360", synthetic_kitti, tmp_path / "run", progress=False, stop_after_epochs=1)
-    assert len(probes) == 1 and first.total_steps == 5 and first.epochs == 2 and first.steps_done == 4
-    assert not first.finished
-    monkeypatch.setattr(train_mod, "probe_seconds_per_step", lambda *a: 0.01)  # a faster machine now
+    assert first.total_steps == 5 and first.epochs == 2 and first.steps_done == 4 and not first.finished
     done = train(profile, "roadside360", synthetic_kitti, tmp_path / "run", progress=False)
     assert done.finished and done.total_steps == 5 and [h["steps"] for h in done.history] == [4, 1]
     assert done.history[1]["frames"] == 1  # the last epoch is cut to the plan
     saved = load_torch(tmp_path / "run/checkpoint.pt")
-    assert saved["plan"]["total_steps"] == 5 and saved["plan"]["probe_s_per_step"] == 0.5
+    assert saved["plan"] == {"total_steps": 5, "epochs": 2}  # nothing of the machine in the plan
     assert saved["scheduler"]["last_epoch"] == 5  # the one-cycle schedule ran over exactly the plan
 
 
-def test_a_time_budget_without_a_probe_stub_times_real_steps(synthetic_kitti, tmp_path):
+def _weights_digest(model_path) -> str:
+    import hashlib
+
+    state = load_torch(model_path)["model"]
+    h = hashlib.sha256()
+    for name in sorted(state):
+        h.update(name.encode())
+        h.update(state[name].float().numpy().tobytes())
+    return h.hexdigest()
+
+
+def test_two_runs_of_the_same_budget_give_identical_weights_and_restore_threads(synthetic_kitti, tmp_path):
     import dataclasses
 
-    from roadside.config.detect3d import VariantMinutes
-
-    base = small_profile(epochs=3, batch_size=2)
-    budget = dataclasses.replace(base.detect3d.train, minutes=VariantMinutes(roadside360=10.0))
-    profile = dataclasses.replace(base, detect3d=dataclasses.replace(base.detect3d, train=budget))
-    res = train(profile, "roadside360", synthetic_kitti, tmp_path / "run", progress=False)
-    plan = load_torch(tmp_path / "run/checkpoint.pt")["plan"]
-    assert plan["probe_s_per_step"] > 0 and plan["probe_seconds"] > 0
-    assert res.total_steps == 6 and res.finished  # 10 minutes hold the whole cap of 3 epochs x 2 steps
-    assert res.train_minutes * 60 >= plan["probe_seconds"]  # the probe is part of the time spent
+    profile = small_profile(epochs=2, batch_size=2)
+    profile = dataclasses.replace(profile, detect3d=dataclasses.replace(
+        profile.detect3d, train=dataclasses.replace(profile.detect3d.train, threads=1)))
+    before = torch.get_num_threads()
+    a = train(profile, "roadside360", synthetic_kitti, tmp_path / "a", progress=False)
+    assert torch.get_num_threads() == before  # the run's thread count is set back
+    b = train(profile, "roadside360", synthetic_kitti, tmp_path / "b", progress=False)
+    assert a.total_steps == b.total_steps == 4
+    assert _weights_digest(a.model_path) == _weights_digest(b.model_path)
+    assert [h["loss"] for h in a.history] == [h["loss"] for h in b.history]
+    other = dataclasses.replace(profile, detect3d=dataclasses.replace(
+        profile.detect3d, train=dataclasses.replace(profile.detect3d.train, seed=1)))
+    c = train(other, "roadside360", synthetic_kitti, tmp_path / "c", progress=False)
+    assert _weights_digest(c.model_path) != _weights_digest(a.model_path)  # the digest can tell runs apart
 
 
 def test_ensure_trained_returns_a_finished_run_at_once_and_keys_folders_by_config_and_data(
@@ -155,7 +160,7 @@ def test_ensure_trained_returns_a_finished_run_at_once_and_keys_folders_by_confi
     import dataclasses
 
     import roadside.detect3d.train as train_mod
-    from roadside.config.detect3d import VariantMinutes
+    from roadside.config.detect3d import VariantSteps
     from roadside.detect3d.train import default_run_dir, ensure_trained
 
     profile = small_profile(epochs=1)
@@ -177,10 +182,10 @@ def test_ensure_trained_returns_a_finished_run_at_once_and_keys_folders_by_confi
     faster = dataclasses.replace(profile, detect3d=dataclasses.replace(
         profile.detect3d, train=dataclasses.replace(profile.detect3d.train, threads=1, num_workers=1)))
     assert default_run_dir(faster, "roadside360", synthetic_kitti) == key  # how fast is not what
-    other_variant_minutes = dataclasses.replace(profile, detect3d=dataclasses.replace(
-        profile.detect3d, train=dataclasses.replace(profile.detect3d.train, minutes=VariantMinutes(paper=5.0))))
-    assert default_run_dir(other_variant_minutes, "roadside360", synthetic_kitti) == key
-    assert default_run_dir(other_variant_minutes, "paper", synthetic_kitti) != default_run_dir(
+    other_variant_steps = dataclasses.replace(profile, detect3d=dataclasses.replace(
+        profile.detect3d, train=dataclasses.replace(profile.detect3d.train, steps=VariantSteps(paper=5))))
+    assert default_run_dir(other_variant_steps, "roadside360", synthetic_kitti) == key
+    assert default_run_dir(other_variant_steps, "paper", synthetic_kitti) != default_run_dir(
         profile, "paper", synthetic_kitti)
     with pytest.raises(FileNotFoundError, match="no dataset manifest"):
         default_run_dir(profile, "roadside360", tmp_path)
