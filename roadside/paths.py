@@ -27,9 +27,13 @@ def dataset_dir(profile: str) -> Path:
     return DATA_DIR / profile
 
 
+#: The profile whose run is the committed one at the top of ``results/``; every other profile's run
+#: that writes to ``results/`` goes to ``results/<profile>/`` (see :func:`results_paths`).
+MAIN_PROFILE = "cpu"
+
+
 class ResultsPaths:
-    """The folders one run writes its tables, figures and metrics to (``results/`` for ``make reproduce``,
-    ``build/results-<profile>`` for other runs, so a smoke run never overwrites the committed results)."""
+    """The folders one run writes its tables, figures and metrics to (see :func:`results_paths`)."""
 
     def __init__(self, root: str | Path):
         self.root = Path(root)
@@ -43,10 +47,25 @@ class ResultsPaths:
         return f"ResultsPaths({str(self.root)!r})"
 
 
+def profile_results_dir(results_dir: str | Path, profile: str) -> Path:
+    """Where ``profile``'s run writes when asked to write to ``results_dir`` (relative paths are taken from
+    the repository root): the committed ``results/`` holds the :data:`MAIN_PROFILE` run, and any other
+    profile asked for it gets ``results/<profile>/``, so one profile's run never overwrites another's.
+
+    >>> profile_results_dir("results", "cpu") == RESULTS_DIR, profile_results_dir("results", "smoke") == RESULTS_DIR / "smoke"
+    (True, True)
+    >>> profile_results_dir("/tmp/mine", "smoke")
+    PosixPath('/tmp/mine')
+    """
+    path = Path(results_dir)
+    path = path if path.is_absolute() else ROOT / path
+    if path.resolve() == RESULTS_DIR.resolve() and profile != MAIN_PROFILE:
+        return RESULTS_DIR / profile
+    return path
+
+
 def results_paths(results_dir: str | Path | None, profile: str) -> ResultsPaths:
-    """``ResultsPaths`` at ``results_dir`` (relative paths are taken from the repository root), or by default
-    ``build/results-<profile>``."""
+    """``ResultsPaths`` at :func:`profile_results_dir` of ``results_dir``, or by default ``build/results-<profile>``."""
     if results_dir is None or str(results_dir) == "":
         return ResultsPaths(BUILD_DIR / f"results-{profile}")
-    path = Path(results_dir)
-    return ResultsPaths(path if path.is_absolute() else ROOT / path)
+    return ResultsPaths(profile_results_dir(results_dir, profile))
