@@ -29,7 +29,7 @@ import numpy as np
 from roadside.config import load_profile
 from roadside.dataset.record import record_frame
 from roadside.dataset.simulate import simulate
-from roadside.kitti.calib import calib_from_rig, format_calib
+from roadside.kitti.calib import calib_from_rig, format_calib, parse_calib
 from roadside.sensors.suite import SensorSuite
 from roadside.sim.demand import make_scenario, write_scenario
 from roadside.sim.network import build_network
@@ -49,6 +49,7 @@ def stage_timings(profile, frames: int, seed: int, out: Path) -> tuple[dict[str,
     suite = SensorSuite(profile, net, seed)
     setup_ms = 1000 * (time.perf_counter() - t)
     calib_text = format_calib(calib_from_rig(profile.rig))
+    calib = parse_calib(calib_text)
     times: dict[str, list[float]] = defaultdict(list)
     counts = []
     with TrafficSimulation(files.sumocfg, scenario, step) as sim:
@@ -59,7 +60,7 @@ def stage_timings(profile, frames: int, seed: int, out: Path) -> tuple[dict[str,
             vehicles = sim.vehicles()
             t1 = time.perf_counter()
             frame = suite.observe(vehicles, np.random.default_rng([seed, 0, j]))
-            stages = record_frame(out, f"{j:06d}", 0, sim.time_s, vehicles, frame, profile, calib_text)
+            stages = record_frame(out, f"{j:06d}", 0, sim.time_s, vehicles, frame, profile, calib, calib_text)
             t2 = time.perf_counter()
             if j < 2:
                 continue

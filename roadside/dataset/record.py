@@ -17,7 +17,7 @@ from roadside.groundtruth import (
     lidar_points_per_vehicle,
     velo_labels,
 )
-from roadside.kitti.calib import calib_from_rig, format_calib, parse_calib
+from roadside.kitti.calib import Calib, calib_from_rig, format_calib, parse_calib
 from roadside.kitti.labels import format_labels
 from roadside.kitti.meta import FrameMeta
 from roadside.kitti.velodyne import write_points
@@ -66,7 +66,7 @@ def _save_png(path: Path, rgb: np.ndarray) -> None:
 
 
 def record_frame(out_dir: Path, fid: str, scenario_index: int, time_s: float, vehicles, frame, profile: Profile,
-                 calib_text: str) -> dict[str, float]:
+                 calib: Calib, calib_text: str) -> dict[str, float]:
     """Cut the ground truth of one observed frame and write all its files (meta last).
 
     Args:
@@ -77,7 +77,6 @@ def record_frame(out_dir: Path, fid: str, scenario_index: int, time_s: float, ve
 
     t0 = time.perf_counter()
     rig = profile.rig
-    calib = parse_calib(calib_text)
     truths = camera_truth(vehicles, frame.sample_points, frame.sample_normals, rig, calib, frame.instance,
                           profile.labels)
     velo_rows = np.flatnonzero(in_lidar_range(vehicles, rig))
@@ -120,6 +119,7 @@ def record_scenario(task: ScenarioTask, ticks=None) -> list[str]:
     end_s = ds.warmup_s + (task.frames + 1) * ds.record_every_steps * step_s
     files = write_scenario(net, scenario, profile.traffic, end_s)
     calib_text = format_calib(calib_from_rig(rig))
+    calib = parse_calib(calib_text)  # the labels are cut with the calibration exactly as the files hold it
     ids = [frame_id(task.first_id + j) for j in range(task.frames)]
     suite = None
     with TrafficSimulation(files.sumocfg, scenario, step_s) as sim:
@@ -132,7 +132,8 @@ def record_scenario(task: ScenarioTask, ticks=None) -> list[str]:
                     suite = sensor_suite(profile, net, task.seed)
                 vehicles = sim.vehicles()
                 frame = suite.observe(vehicles, np.random.default_rng([task.seed, task.scenario_index, j]))
-                record_frame(out_dir, fid, task.scenario_index, sim.time_s, vehicles, frame, profile, calib_text)
+                record_frame(out_dir, fid, task.scenario_index, sim.time_s, vehicles, frame, profile, calib,
+                             calib_text)
             if ticks is not None:
                 ticks.put(1)
     return ids
