@@ -1,5 +1,5 @@
-# The paper's values (Tables 2 and 5). The dataclass defaults are the paper's, so this profile
-# overrides nothing: it exists to name them. Detectors train at the paper's budget (GPU sized):
+# The paper's values (Tables 2 and 5). The dataclass defaults are the paper's, so every value below
+# equals its default: the detect2d section only restates Table 5's camera column for the reader. Detectors train at the paper's budget (GPU sized):
 # PointPillars lr 0.003, batch 4, 80 epochs (Table 5), for either variant (paper, roadside360).
 name: paper
 # Camera detector, Table 5 (YOLOv5 column) and the YOLOv5 section: 1 class, lr 0.01, batch 16, 300 epochs,
