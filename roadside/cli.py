@@ -197,6 +197,20 @@ def _predict3d(args: argparse.Namespace) -> int:
     return 0
 
 
+def _export_kitti(args: argparse.Namespace) -> int:
+    from roadside.kitti.errors import KittiFormatError
+    from roadside.kitti.stock import export_stock, format_report
+
+    try:
+        report = export_stock(args.data, args.camera, args.out)
+    except (KittiFormatError, ValueError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    print(format_report(report))
+    print(f"wrote {args.out} (camera {args.camera} as KITTI's camera 2: training/image_2, label_2, calib, velodyne)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m roadside", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -312,6 +326,16 @@ def build_parser() -> argparse.ArgumentParser:
     p3.add_argument("--resume", action="store_true", help="skip frames whose file exists")
     p3.add_argument("--no-progress", action="store_true")
     p3.set_defaults(func=_predict3d)
+
+    ek = sub.add_parser(
+        "export-kitti", help="write one camera as a stock KITTI folder (P2 = K [I | 0], labels in its frame)",
+        description="Write camera K of a dataset as OUT/training/{image_2,velodyne,calib,label_2} and OUT/ImageSets "
+                    "in the convention stock KITTI readers (OpenPCDet, the devkit) assume, and print how well the "
+                    "stock projection reads it (roadside.kitti.stock).")
+    ek.add_argument("--data", required=True, help="dataset folder (manifest.json, ImageSets/, training/)")
+    ek.add_argument("--camera", type=int, required=True, help="camera K to export as KITTI's camera 2")
+    ek.add_argument("--out", required=True, help="output folder (images and point clouds are symlinked)")
+    ek.set_defaults(func=_export_kitti)
     return parser
 
 
