@@ -102,8 +102,10 @@ class RigConfig:
     is the centre of the intersection. The LiDAR frame has its origin at the LiDAR, z up and x
     along world east rotated by ``lidar_yaw_deg``. Camera K looks along ``camera_yaws_deg[K]``
     (counter-clockwise from the LiDAR's +x, degrees), pitched down by ``camera.pitch_deg``.
-    The default order puts camera 2 along the LiDAR's +x, the KITTI convention, so camera 2's
-    files work with stock KITTI loaders.
+    The default order puts camera 2 along the LiDAR's +x, KITTI's convention; camera 2 is still
+    pitched, so the dataset's calib and label files are not in the convention stock KITTI
+    readers assume (``P2 = K [I | t]``, labels in camera 2's frame): ``python -m roadside
+    export-kitti`` (``roadside.kitti.stock``) writes any one camera in it.
     """
 
     height_m: float = 3.17

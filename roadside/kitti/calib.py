@@ -1,4 +1,9 @@
-"""KITTI calibration files: seven lines in KITTI's order, read by position-keyed stock loaders too.
+"""KITTI calibration files: seven lines in KITTI's order, so position-keyed stock loaders parse them too.
+
+Parse, not interpret: ``P_K`` holds camera K's pitch and yaw (``K_int R_K``, from the level reference
+frame), so readers that take the intrinsics from P2's entries or put labels in camera 2's own frame
+(OpenPCDet's ``calibration_kitti.py``) misread it. ``python -m roadside export-kitti``
+(:mod:`roadside.kitti.stock`) writes one camera in their convention, ``P2 = K_int [I | 0]``.
 
 ``P0 P1 P2 P3`` (3x4, camera K's projection from the reference frame), ``R0_rect`` (3x3),
 ``Tr_velo_to_cam`` (3x4, lidar -> reference), ``Tr_imu_to_velo`` (3x4; identity, there is no IMU).

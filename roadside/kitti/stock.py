@@ -25,7 +25,11 @@ The bottom centre and the dimensions are exact; a corner at distance ``r`` from 
 by ``2 sin(pitch / 2) r`` (0.174 r: up to 0.50 m for a 4.5 x 1.8 x 1.5 m car, about 1 m at the
 front of a 12 m bus), and the heading read back through ``Tr_velo_to_cam`` is off by at most
 ``atan(1) - atan(cos(pitch))`` (0.44 degrees). The 2D boxes are the exact ones of ``label_K``.
-:func:`export_stock` measures all of this over the dataset and ``format_report`` prints it.
+:func:`export_stock` measures all of this over the dataset and ``format_report`` prints it; on the
+``smoke`` dataset (18 frames, camera 2, 69 objects): every box leans 10.00 degrees, corners move
+0.59 m on average (median 0.49, max 1.02 m), 6.6 px median (mean 19.7 px, the largest for vehicles
+beside the pole), the heading read back is off by at most 0.12 degrees; LiDAR points in a box land in
+its 2D box for 100 % under the stock projection, where taking ``fu fv cu cv`` from the old P2 gave 93.5 %.
 OpenPCDet turns ``rotation_y`` into a LiDAR heading with ``-(rotation_y + pi/2)``, which assumes
 the camera looks along the LiDAR's +x: exact for camera 2 (the default rig's), off by camera K's
 yaw for the others (the report prints that offset).
