@@ -2,6 +2,7 @@
 
 - :mod:`~roadside.dataset.record`    one scenario: SUMO steps, the sensors observe, the ground truth is cut, a frame's files
 - :mod:`~roadside.dataset.manifest`  the run record, the folder claim, ``manifest.json`` (versions, splits, hashes)
+- :mod:`~roadside.dataset.pool`      the scenario process pool, whose processes die with the process that started it
 - :mod:`~roadside.dataset.simulate`  ``simulate``: scenario shards over a process pool, splits, the manifest
 - :mod:`~roadside.dataset.ensure`    ``ensure_dataset``: a profile's dataset folder, recorded only when missing
 

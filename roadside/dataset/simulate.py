@@ -13,23 +13,22 @@
     DIR/sumo/                             the network, routes and signal programs (open in sumo-gui)
 
 Every file is written through a temporary file and a rename; a frame's meta file is written
-last, so a frame is complete exactly when its meta file exists. A run that is interrupted and
-started again replays each scenario's SUMO run (cheap) and renders only the missing frames. The
-random numbers of frame ``j`` of scenario ``i`` come from ``default_rng([seed, i, j])``, so a
-resumed run writes the same bytes as an uninterrupted one.
+last, so a frame is complete exactly when its meta file exists. The worker processes die with the
+process that started them (:mod:`roadside.dataset.pool`); a run that is interrupted or killed and
+started again first deletes the temporary files the dead run left, then replays each scenario's
+SUMO run (cheap) and renders only the missing frames. The random numbers of frame ``j`` of
+scenario ``i`` come from ``default_rng([seed, i, j])``, so a resumed run writes the same bytes as an
+uninterrupted one.
 """
 
 from __future__ import annotations
 
-import multiprocessing
-import os
 import queue
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
 
-from roadside.atomic import write_text_atomic
+from roadside.atomic import UnwritablePath, check_output_folder, remove_stale_temporaries, write_text_atomic
 from roadside.config import Profile
 from roadside.dataset.manifest import (
     ExportError,
@@ -37,6 +36,7 @@ from roadside.dataset.manifest import (
     run_record,
     write_manifest,
 )
+from roadside.dataset.pool import scenario_pool
 from roadside.dataset.record import ScenarioTask, record_scenario
 from roadside.kitti.dataset import SPLITS
 from roadside.kitti.meta import read_meta
@@ -55,12 +55,9 @@ def frames_per_scenario(frames: int, num_scenarios: int) -> list[int]:
 
 def _check_writable(out_dir: Path) -> None:
     try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        probe = out_dir / f".write-test-{os.getpid()}"
-        probe.write_text("ok")
-        probe.unlink()
-    except OSError as err:
-        raise ExportError(f"{out_dir}: cannot write the dataset there ({err.strerror or err})") from None
+        check_output_folder(out_dir)
+    except UnwritablePath as err:
+        raise ExportError(f"{out_dir}: cannot write the dataset there ({err.problem})") from None
 
 
 
@@ -100,6 +97,7 @@ def simulate(profile: Profile, out_dir: str | Path, frames: int, seed: int, work
     _check_writable(out_dir)
     record = run_record(profile, seed, frames)
     claim_folder(out_dir, record)
+    remove_stale_temporaries(out_dir)  # what a killed run was writing when it died
     build_network(profile.traffic, out_dir / "sumo")
     for sub in ["velodyne", "calib", "label_velo", "meta"] + [f"{p}_{k}" for k in range(profile.rig.num_cameras)
                                                             for p in ("image", "label")]:
@@ -108,23 +106,20 @@ def simulate(profile: Profile, out_dir: str | Path, frames: int, seed: int, work
     counts = frames_per_scenario(frames, profile.dataset.num_scenarios)
     firsts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(int)
     tasks = [ScenarioTask(profile, out_dir, seed, i, int(firsts[i]), n) for i, n in enumerate(counts) if n > 0]
-    ctx = multiprocessing.get_context("spawn")
-    with ctx.Manager() as manager:
-        ticks = manager.Queue()
-        with ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=ctx) as pool:
-            futures = [pool.submit(record_scenario, t, ticks) for t in tasks]
-            with tqdm(total=frames, desc=f"simulate {out_dir.name}", unit="frame", disable=not progress) as bar:
-                done = 0
-                while done < frames:
-                    if all(f.done() for f in futures) and ticks.empty():
-                        break
-                    try:
-                        ticks.get(timeout=0.5)
-                    except queue.Empty:
-                        continue
-                    done += 1
-                    bar.update(1)
-            results = [f.result() for f in futures]  # re-raises a worker's error here
+    with scenario_pool(min(workers, len(tasks))) as (pool, ticks):  # its processes die with this one
+        futures = [pool.submit(record_scenario, t, ticks) for t in tasks]
+        with tqdm(total=frames, desc=f"simulate {out_dir.name}", unit="frame", disable=not progress) as bar:
+            done = 0
+            while done < frames:
+                if all(f.done() for f in futures) and ticks.empty():
+                    break
+                try:
+                    ticks.get(timeout=0.5)
+                except queue.Empty:
+                    continue
+                done += 1
+                bar.update(1)
+        results = [f.result() for f in futures]  # re-raises a worker's error here
 
     splits: dict[str, list[str]] = {name: [] for name in SPLITS}
     for task, ids in zip(tasks, results):
