@@ -15,6 +15,38 @@ def _notebooks(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check_outputs(files=(), folders=()) -> None:
+    """Before any work: every output file (None: not asked for) and folder can be written, else
+    :class:`~roadside.atomic.UnwritablePath` (``main`` prints ``error: <path>: <problem>``, exit 2)."""
+    from roadside.atomic import check_output_file, check_output_folder
+
+    for path in files:
+        if path is not None:
+            check_output_file(path)
+    for path in folders:
+        check_output_folder(path)
+
+
+class _NoDataset(Exception):
+    """The dataset a command reads is not there; ``str()`` says which command builds it."""
+
+
+def _dataset(args: argparse.Namespace, profile) -> Path:
+    """``--data``, else the profile's dataset folder; :class:`_NoDataset` unless it holds a finished
+    dataset (``manifest.json``, written last by ``simulate``). Never simulates: only ``train`` does."""
+    from roadside.dataset.ensure import default_dataset_dir
+
+    data = Path(args.data) if args.data else default_dataset_dir(profile)
+    if (data / "manifest.json").is_file():
+        return data
+    if args.data:
+        raise _NoDataset(f"no dataset at {data} (no manifest.json): build one with python -m roadside simulate "
+                         f"--profile {args.profile} --out {data} --frames N")
+    raise _NoDataset(f"no dataset at {data}: build it with python -m roadside simulate --profile {args.profile} "
+                     f"--out {data} --frames {profile.dataset.frames} --seed {profile.dataset.seed} "
+                     f"(or python -m roadside train --profile {args.profile})")
+
+
 def _train(args: argparse.Namespace) -> int:
     from roadside.config import load_profile
     from roadside.dataset.ensure import ensure_dataset
@@ -49,6 +81,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     from roadside.jsonio import write_json
     from roadside.kitti.errors import KittiFormatError
 
+    _check_outputs(files=(args.out, args.plot))
     if args.kind == "2d" and args.camera is None:
         print("error: --kind 2d needs --camera K (label_velo has no image boxes)", file=sys.stderr)
         return 2
@@ -79,12 +112,11 @@ def _train2d(args: argparse.Namespace) -> int:
     import json
 
     from roadside.config import load_profile
-    from roadside.dataset.ensure import default_dataset_dir
     from roadside.detect2d.train import RunConfigMismatch, profile_run_dir, train
 
     profile = load_profile(args.profile)
     cfg = profile.detect2d
-    data = args.data or default_dataset_dir(profile)
+    data = _dataset(args, profile)
     run_dir = args.run or profile_run_dir(cfg, data)
     try:
         result = train(cfg, data, run_dir, resume=not args.restart)
@@ -100,16 +132,16 @@ def _predict2d(args: argparse.Namespace) -> int:
     import dataclasses
 
     from roadside.config import load_profile
-    from roadside.dataset.ensure import default_dataset_dir
     from roadside.detect2d.predict import Detector, predict_dataset
     from roadside.detect2d.train import profile_run_dir
 
+    _check_outputs(folders=(args.out,))
     profile = load_profile(args.profile)
     cfg = profile.detect2d
     infer = cfg.infer
     if args.backend:
         infer = dataclasses.replace(infer, backend=args.backend)
-    data = args.data or default_dataset_dir(profile)
+    data = _dataset(args, profile)
     weights = args.weights or profile_run_dir(cfg, data) / "detector_best.pt"
     try:
         detector = Detector.from_weights(weights, infer)
@@ -127,6 +159,7 @@ def _fuse(args: argparse.Namespace) -> int:
     from roadside.detections.state import write_states
     from roadside.twin.gain import measure_gain_dataset, write_gain
 
+    _check_outputs(files=(args.metrics, args.states))
     profile = load_profile(args.profile)
     report = measure_gain_dataset(args.data, args.pred, args.split, profile, lidar_root=args.lidar_pred,
                                   missing="empty" if args.missing_as_empty else "error", sweep=not args.no_sweep,
@@ -151,13 +184,12 @@ def _train3d(args: argparse.Namespace) -> int:
     import torch
 
     from roadside.config import load_profile
-    from roadside.dataset.ensure import default_dataset_dir
     from roadside.detect3d.train import default_run_dir, train
 
     profile = load_profile(args.profile)
     if args.threads:
         torch.set_num_threads(args.threads)
-    data = Path(args.data) if args.data else default_dataset_dir(profile)
+    data = _dataset(args, profile)
     run = Path(args.run) if args.run else default_run_dir(profile, args.variant, data)
     result = train(profile, args.variant, data, run, device=args.device, progress=not args.no_progress,
                    stop_after_epochs=args.stop_after_epochs)
@@ -179,22 +211,29 @@ def _predict3d(args: argparse.Namespace) -> int:
     if args.threads:
         torch.set_num_threads(args.threads)
     profile = load_profile(args.profile)
-    data = Path(args.data)
+    data = _dataset(args, profile)
     if args.baseline:
         from roadside.detect3d.baseline import Baseline3dConfig, detect
 
-        detector = functools.partial(detect, config=Baseline3dConfig(road_z=-profile.rig.height_m))
         out = Path(args.out) if args.out else _baseline_dir(args.profile) / f"pred_{args.split}"
+        _check_outputs(folders=(out,))
+        detector = functools.partial(detect, config=Baseline3dConfig(road_z=-profile.rig.height_m))
     else:
         from roadside.detect3d.predict import PillarsDetector
         from roadside.detect3d.train import default_run_dir
 
         model = Path(args.model) if args.model else default_run_dir(profile, args.variant, data) / "model.pt"
-        detector = PillarsDetector.from_checkpoint(model, profile.detect3d.infer, device=args.device)
         out = Path(args.out) if args.out else model.parent / f"pred_{args.split}"
+        _check_outputs(folders=(out,))
+        detector = PillarsDetector.from_checkpoint(model, profile.detect3d.infer, device=args.device)
     files = predict_split(detector, data, args.split, out, progress=not args.no_progress, resume=args.resume)
     print(f"predict3d: {len(files)} prediction files (16 columns) -> {out / 'label_velo'}")
     return 0
+
+
+#: ``--data`` of the commands that read a dataset but do not record one (``train`` does).
+DATA_HELP = ("dataset folder (default: the profile's, data/<profile>-<fingerprint>); not recorded here: "
+             "without one the command stops and names the simulate (or train) command that records it")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -251,14 +290,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     t2 = sub.add_parser("train2d", help="train the camera detector (YOLOv5, ultralytics) on a KITTI dataset; resumes")
     t2.add_argument("--profile", default="cpu", help="profile name (configs/NAME.yaml) or YAML path")
-    t2.add_argument("--data", help="KITTI dataset folder (default the profile's, data/<profile>-<fingerprint>)")
+    t2.add_argument("--data", help=DATA_HELP)
     t2.add_argument("--run", help="run folder (default build/detect2d/runs/<model>-<config and data key>)")
     t2.add_argument("--restart", action="store_true", help="start over instead of resuming an unfinished run")
     t2.set_defaults(func=_train2d)
 
     p2 = sub.add_parser("predict2d", help="write KITTI 2D prediction files PRED/label_K/ID.txt for a split")
     p2.add_argument("--profile", default="cpu", help="profile name (configs/NAME.yaml) or YAML path")
-    p2.add_argument("--data", help="KITTI dataset folder (default the profile's, data/<profile>-<fingerprint>)")
+    p2.add_argument("--data", help=DATA_HELP)
     p2.add_argument("--split", default="test", choices=("train", "val", "test"))
     p2.add_argument("--out", required=True, help="prediction folder PRED")
     p2.add_argument("--weights", help="detector weights (default: the profile's run, detector_best.pt)")
@@ -287,7 +326,7 @@ def build_parser() -> argparse.ArgumentParser:
     t3 = sub.add_parser("train3d", help="train PointPillars (a variant under a profile's budget), resumable")
     t3.add_argument("--profile", default="cpu", help="profile name (configs/NAME.yaml) or YAML path: the budget")
     t3.add_argument("--variant", default="roadside360", choices=VARIANTS, help="range, pillars and anchors")
-    t3.add_argument("--data", help="dataset folder (default: the profile's, data/<profile>-<key>)")
+    t3.add_argument("--data", help=DATA_HELP)
     t3.add_argument("--run", help="run folder (default: build/pillars/<variant>-<key of budget and data>); "
                                   "resumed if present")
     t3.add_argument("--device", default="cpu", help="torch device, e.g. cpu or cuda")
@@ -303,7 +342,7 @@ def build_parser() -> argparse.ArgumentParser:
     which.add_argument("--variant", choices=VARIANTS,
                        help="the model of train3d's default run of this variant under --profile on --data")
     which.add_argument("--baseline", action="store_true", help="the classical detector (roadside.detect3d.baseline)")
-    p3.add_argument("--data", required=True, help="dataset folder")
+    p3.add_argument("--data", help=DATA_HELP)
     p3.add_argument("--split", default="test", choices=("train", "val", "test"))
     p3.add_argument("--out", help="prediction folder, files go to OUT/label_velo/ (default: <run>/pred_<split>)")
     p3.add_argument("--profile", default="cpu", help="profile whose detect3d.infer settings (and rig height) to use")
@@ -316,6 +355,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from roadside.atomic import UnwritablePath
     from roadside.config import ConfigError
     from roadside.dataset.manifest import ExportError
     from roadside.detections.state import TwinStateError
@@ -324,7 +364,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ConfigError, ExportError, KittiFormatError, TwinStateError) as err:
+    except (ConfigError, ExportError, KittiFormatError, TwinStateError, UnwritablePath, _NoDataset) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
 
