@@ -32,6 +32,8 @@ dependencies:
       - nbformat==5.11.1
       - ipykernel==7.4.0
       - jupyterlab==4.6.7
+      - trackeval==1.3.0
+      - tabulate==0.10.0
       - pytest==9.2.0
       - shapely==2.2.0
       - pycocotools==2.0.11
