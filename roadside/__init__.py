@@ -16,7 +16,7 @@ world                      ``sim/`` (SUMO network, demand, libsumo stepping), ``
 file formats               ``kitti/`` (calib, labels, velodyne, meta, the dataset reader; nothing else)
 sensors                    ``sensors/`` (pyrender cameras, open3d LiDAR), ``groundtruth`` (visibility, labels)
 recording                  ``dataset/`` (scenario shards -> KITTI frames, process pool, manifest, ensure_dataset)
-evaluation                 ``evaluate/`` (IoU, matching, KITTI and COCO AP, reports)
+evaluation                 ``evaluate/`` (IoU, matching, KITTI and COCO AP, reports, tracking: HOTA/MOTA/IDF1)
 records                    ``detections/`` (what the stages exchange: 3D boxes, per-frame detections, twin state)
 detectors                  ``detect2d/`` (YOLO via ultralytics), ``detect3d/`` (PointPillars, classical baseline);
                            the same job has the same module name on both sides: train, predict, speed, report

@@ -8,6 +8,8 @@ Modules, one job each:
 * :mod:`roadside.evaluate.coco_ap`: COCO-style AP50 and AP50:95 for 2D boxes.
 * :mod:`roadside.evaluate.evaluator`: ``evaluate`` (in memory) and ``evaluate_dataset`` (label folders).
 * :mod:`roadside.evaluate.report`: tables, JSON and precision-recall plots.
+* :mod:`roadside.evaluate.tracking`: HOTA, CLEAR (MOTA, IDSW) and IDF1 of a tracker in bird's-eye view
+  through TrackEval's metric classes, by distance band, and a per-frame F1 like the fusion gain's.
 
 Its settings are :class:`roadside.config.evaluate.EvalConfig` (the ``evaluate:`` section of a
 profile). Import from the modules' own names, e.g. ``from roadside.evaluate.evaluator import evaluate``.
