@@ -67,6 +67,50 @@ class GainConfig:
 
 
 @dataclass(frozen=True)
+class SelectConfig:
+    """The grid each system's operating point is chosen from, on the val split (:mod:`roadside.twin.select`).
+
+    Each system is compared at its own best setting, so a fusion gain is never a gain over a single
+    sensor held at an arbitrary threshold.
+
+    Attributes:
+        lidar_thresholds: LiDAR only: every detection from this score is kept (``min_lidar_score`` 0).
+        camera_thresholds: camera only: every lifted camera detection from this score is kept.
+        fused_min_lidar_score, fused_min_camera_score, fused_lidar_threshold, fused_camera_threshold,
+            fused_absorb_iou: the fused system: every combination of these values of the
+            :class:`FusionConfig` settings of the same names (the other settings as configured).
+    """
+
+    lidar_thresholds: tuple[float, ...] = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9)
+    camera_thresholds: tuple[float, ...] = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9)
+    fused_min_lidar_score: tuple[float, ...] = (0.1, 0.3, 0.5)
+    fused_min_camera_score: tuple[float, ...] = (0.1, 0.25, 0.5)
+    fused_lidar_threshold: tuple[float, ...] = (0.5,)
+    fused_camera_threshold: tuple[float, ...] = (0.5, 0.7)
+    fused_absorb_iou: tuple[float, ...] = (0.0, 0.3)
+
+    def __post_init__(self) -> None:
+        for name in ("lidar_thresholds", "camera_thresholds", "fused_min_lidar_score", "fused_min_camera_score",
+                     "fused_lidar_threshold", "fused_camera_threshold"):
+            values = getattr(self, name)
+            _check(len(values) >= 1 and all(0 <= v <= 1 for v in values), name,
+                   f"need one or more values in [0, 1], got {list(values)}")
+        _check(len(self.fused_absorb_iou) >= 1 and all(0 <= v < 1 for v in self.fused_absorb_iou), "fused_absorb_iou",
+               f"need one or more values in [0, 1), got {list(self.fused_absorb_iou)}")
+
+    def fused_settings(self) -> list[dict[str, float]]:
+        """Every combination of the fused grid, as :class:`FusionConfig` changes.
+
+        >>> len(SelectConfig().fused_settings())
+        36
+        """
+        return [{"min_lidar_score": a, "min_camera_score": b, "lidar_threshold": c, "camera_threshold": d,
+                 "absorb_iou": e}
+                for a in self.fused_min_lidar_score for b in self.fused_min_camera_score
+                for c in self.fused_lidar_threshold for d in self.fused_camera_threshold for e in self.fused_absorb_iou]
+
+
+@dataclass(frozen=True)
 class FusionConfig:
     """Late fusion of the LiDAR's 3D boxes and the cameras' 2D boxes (the paper's strategy).
 
@@ -88,6 +132,7 @@ class FusionConfig:
         default_sizes: box of each class for camera-only objects; a class not listed (the 2D
             detector's single class ``vehicle``) gets the first entry's size.
         gain: how :mod:`roadside.twin.gain` scores the result.
+        select: the grid each system's operating point is chosen from on the val split.
         animation_min_s: the twin animation spans at least this much simulated time (the issue's 10 s).
     """
 
@@ -101,6 +146,7 @@ class FusionConfig:
     max_lift_distance_m: float = 100.0
     default_sizes: tuple[ClassSize, ...] = DEFAULT_SIZES
     gain: GainConfig = field(default_factory=GainConfig)
+    select: SelectConfig = field(default_factory=SelectConfig)
     animation_min_s: float = 10.0
 
     def __post_init__(self) -> None:

@@ -35,11 +35,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from tqdm.auto import tqdm
 
 from roadside.config import Profile, RigConfig, to_dict
 from roadside.config.fusion import FusionConfig, GainConfig
@@ -239,14 +240,21 @@ def score_states(states: Sequence[TwinState], truths: Sequence[FrameTruth], rig:
 # --------------------------------------------------------------------------- the three systems
 
 
-def fuse_systems(det: FrameDetections, geometry: SensorGeometry, config: FusionConfig, frame_id: str = "",
-                 time_s: float = math.nan) -> dict[str, TwinState]:
-    """The three systems' states of one frame: ``lidar`` (no cameras), ``camera`` (no LiDAR), ``fused``."""
-    return {
-        "lidar": fuse_frame(det.lidar, [], geometry, config, frame_id, time_s),
-        "camera": fuse_frame(LidarDetections.empty(), det.cameras, geometry, config, frame_id, time_s),
-        "fused": fuse_frame(det.lidar, det.cameras, geometry, config, frame_id, time_s),
-    }
+def fuse_system(system: str, det: FrameDetections, geometry: SensorGeometry, config: FusionConfig,
+                frame_id: str = "", time_s: float = math.nan) -> TwinState:
+    """One system's state of one frame: ``lidar`` (no cameras), ``camera`` (no LiDAR) or ``fused``."""
+    if system not in SYSTEMS:
+        raise ValueError(f"unknown system {system!r} (known: {', '.join(SYSTEMS)})")
+    lidar = det.lidar if system != "camera" else LidarDetections.empty()
+    cameras = det.cameras if system != "lidar" else ()
+    return fuse_frame(lidar, cameras, geometry, config, frame_id, time_s)
+
+
+def fuse_systems(det: FrameDetections, geometry: SensorGeometry, config: FusionConfig | Mapping[str, FusionConfig],
+                 frame_id: str = "", time_s: float = math.nan) -> dict[str, TwinState]:
+    """The three systems' states of one frame, each under ``config`` or its own ``config[system]``."""
+    configs = config if isinstance(config, Mapping) else dict.fromkeys(SYSTEMS, config)
+    return {s: fuse_system(s, det, geometry, configs[s], frame_id, time_s) for s in SYSTEMS}
 
 
 def _prf(c: Counts) -> dict[str, float]:
@@ -263,6 +271,8 @@ class GainReport:
             (centre criterion, whole split): ``fused`` over every pair, ``lidar`` / ``camera`` over their own.
         num_frames: frames scored; num_counted / num_ignored: ground-truth objects counted / ignored.
         config: the fusion settings used; source: free-form description of the inputs.
+        system_configs: each system's own settings when they were chosen apart (on the val split,
+            :mod:`roadside.twin.select`); empty when every system ran under ``config``.
         states: the fused twin state of every frame (at the configured thresholds).
         variants: ``name -> (Counts, changes)``: the fused system with some settings changed (centre criterion).
     """
@@ -276,6 +286,7 @@ class GainReport:
     source: dict = field(default_factory=dict)
     states: tuple[TwinState, ...] = ()
     variants: dict = field(default_factory=dict)
+    system_configs: dict = field(default_factory=dict)
 
     def metric(self, name: str, criterion: str = "centre") -> dict[str, float]:
         """``{"lidar": v, "camera": v, "fused": v}`` of ``precision``, ``recall`` or ``f1`` (percent, overall)."""
@@ -348,6 +359,8 @@ class GainReport:
             "sweep": {"rows": list(self.sweep), "best_fused": self.best_fused()},
             "fusion_config": to_dict(cfg),
         }
+        if self.system_configs:
+            out["operating_points"] = {s: operating_point(c) for s, c in self.system_configs.items()}
         return json_ready(out)
 
 
@@ -360,6 +373,7 @@ def measure_gain(
     band_edges: Sequence[tuple[float, float]] = ((0.0, 30.0), (30.0, 50.0), (50.0, 100.0)),
     sweep: bool = True,
     progress: bool = False,
+    system_configs: Mapping[str, FusionConfig] | None = None,
 ) -> GainReport:
     """Fuse every frame three ways, score under both criteria, and sweep the two thresholds.
 
@@ -370,15 +384,16 @@ def measure_gain(
         rig: the rig; config: the fusion (its thresholds are the reported operating point).
         band_edges: distance bands ``[lo, hi)`` metres from the pole.
         sweep: also run the threshold sweep (``config.gain.sweep_thresholds``).
+        system_configs: each system's own settings (``lidar``, ``camera``, ``fused``), e.g. chosen on
+            the val split by :func:`roadside.twin.select.choose_operating_points`; None: ``config`` for all.
     """
-    from tqdm.auto import tqdm
 
     if not (len(truths) == len(detections) == len(calibs)):
         raise ValueError(f"{len(truths)} frames of ground truth, {len(detections)} of detections, {len(calibs)} calibrations")
     geoms = [SensorGeometry.of(c, rig) for c in calibs]
     states = {s: [] for s in SYSTEMS}
     for t, d, g in tqdm(list(zip(truths, detections, geoms)), desc="fuse", disable=not progress):
-        for name, st in fuse_systems(d, g, config, t.frame_id, t.time_s).items():
+        for name, st in fuse_systems(d, g, system_configs or config, t.frame_id, t.time_s).items():
             states[name].append(st)
     scores = {crit: {s: score_states(states[s], truths, rig, crit, config.gain, band_edges) for s in SYSTEMS}
               for crit in CRITERIA}
@@ -390,11 +405,7 @@ def measure_gain(
         for system, lt, ct in tqdm(combos, desc="threshold sweep", disable=not progress):
             cfg = dataclasses.replace(config, lidar_threshold=config.lidar_threshold if math.isnan(lt) else lt,
                                       camera_threshold=config.camera_threshold if math.isnan(ct) else ct)
-            sts = []
-            for t, d, g in zip(truths, detections, geoms):
-                lidar = d.lidar if system != "camera" else LidarDetections.empty()
-                cams = d.cameras if system != "lidar" else ()
-                sts.append(fuse_frame(lidar, cams, g, cfg, t.frame_id, t.time_s))
+            sts = [fuse_system(system, d, g, cfg, t.frame_id, t.time_s) for t, d, g in zip(truths, detections, geoms)]
             o = score_states(sts, truths, rig, "centre", config.gain, band_edges).overall
             rows.append({"system": system, "lidar_threshold": lt, "camera_threshold": ct, **_prf(o)})
     variants = {}
@@ -405,7 +416,8 @@ def measure_gain(
     counted = int(sum(int(t.counted.sum()) for t in truths))
     total = int(sum(len(t) for t in truths))
     return GainReport(scores=scores, sweep=tuple(rows), num_frames=len(truths), num_counted=counted,
-                      num_ignored=total - counted, config=config, states=tuple(states["fused"]), variants=variants)
+                      num_ignored=total - counted, config=config, states=tuple(states["fused"]), variants=variants,
+                      system_configs=dict(system_configs or {}))
 
 
 def measure_gain_dataset(
@@ -417,6 +429,7 @@ def measure_gain_dataset(
     missing: str = "error",
     sweep: bool = True,
     progress: bool = False,
+    system_configs: Mapping[str, FusionConfig] | None = None,
 ) -> GainReport:
     """:func:`measure_gain` over a split of a dataset folder and prediction folder(s).
 
@@ -427,8 +440,21 @@ def measure_gain_dataset(
         profile: rig, the ``fusion:`` and ``evaluate:`` sections (its distance bands).
         lidar_root: separate folder of the LiDAR's ``label_velo/``.
         missing: ``"error"`` or ``"empty"`` for a missing prediction file.
+        system_configs: see :func:`measure_gain`.
     """
+    truths, dets, calibs = load_split(data_root, pred_root, split, profile, lidar_root, missing)
+    report = measure_gain(truths, dets, calibs, profile.rig, profile.fusion, profile.evaluate.distance_bands_m,
+                          sweep=sweep, progress=progress, system_configs=system_configs)
+    source = {"data": str(data_root), "pred": str(pred_root), "lidar_pred": str(lidar_root or pred_root), "split": split,
+              "profile": profile.name}
+    return dataclasses.replace(report, source=source)
 
+
+def load_split(data_root: str | Path, pred_root: str | Path, split: str, profile: Profile,
+               lidar_root: str | Path | None = None, missing: str = "error"
+               ) -> tuple[list[FrameTruth], list[FrameDetections], list[Calib]]:
+    """Ground truth, both sensors' detections and calibrations of every frame of a split (see
+    :func:`measure_gain_dataset` for the arguments)."""
     ds = KittiDataset(data_root)
     ids = ds.frame_ids(split)
     if not ids:
@@ -437,17 +463,15 @@ def measure_gain_dataset(
     truths = [frame_truth(ds, f, profile.rig) for f in ids]
     dets = read_frame_detections(pred_root, ids, [c.Tr_velo_to_cam for c in calibs], profile.rig.num_cameras,
                                  missing=missing, lidar_root=lidar_root)
-    report = measure_gain(truths, dets, calibs, profile.rig, profile.fusion, profile.evaluate.distance_bands_m,
-                          sweep=sweep, progress=progress)
-    source = {"data": str(data_root), "pred": str(pred_root), "lidar_pred": str(lidar_root or pred_root), "split": split,
-              "profile": profile.name}
-    return dataclasses.replace(report, source=source)
+    return truths, dets, calibs
+
+
+def operating_point(config: FusionConfig) -> dict[str, float]:
+    """The settings that define a system's operating point (thresholds, entry scores, image absorption)."""
+    return {k: getattr(config, k) for k in ("lidar_threshold", "camera_threshold", "min_lidar_score",
+                                            "min_camera_score", "absorb_iou")}
 
 
 def write_gain(report: GainReport, path: str | Path) -> Path:
     """Write :meth:`GainReport.to_dict` as JSON, atomically."""
-
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    write_json(path, report.to_dict())
-    return path
+    return write_json(path, report.to_dict())
