@@ -1,21 +1,29 @@
-# roadside: make setup | test | reproduce | lab
+# roadside: `make` (or `make help`) lists the targets.
 # Everything runs from a fresh clone: `make test` and `make reproduce` call `make setup` first.
+# A target documents itself with a `## description` after its name; `make help` prints those lines.
 SHELL := /bin/bash
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.setup-stamp
 PROFILE ?= cpu
+PORT ?= 8888
+IP ?= 0.0.0.0
 export PYOPENGL_PLATFORM := egl
 export YOLO_OFFLINE := 1
 export YOLO_CONFIG_DIR := $(CURDIR)/build/ultralytics
 export MPLBACKEND := Agg
 
-.PHONY: setup system test unit notebooks-smoke reproduce lab lock clean
+.DEFAULT_GOAL := help
+.PHONY: help setup system test unit notebooks-smoke reproduce lab lock clean
 
-setup: system $(STAMP)
+help: ## list the targets (the default)
+	@echo "usage: make <target> [PROFILE=cpu|paper|smoke] [PORT=8888] [IP=0.0.0.0]"
+	@awk 'BEGIN { FS = ":[^#]*## " } /^[a-zA-Z][a-zA-Z0-9_-]*:[^=#]*## / { printf "  %-12s %s\n", $$1, $$2 }' $(MAKEFILE_LIST)
 
-system:
+setup: system $(STAMP) ## system libraries and the .venv with requirements.lock (idempotent)
+
+system: ## the Debian libraries open3d and headless rendering load (apt, only when missing)
 	@./scripts/setup_system.sh
 
 # Re-run only when the pinned dependency set or the package metadata changed.
@@ -27,24 +35,25 @@ $(STAMP): requirements.lock pyproject.toml
 	$(PY) -m ipykernel install --sys-prefix --name python3 --display-name "Python 3 (roadside)" >/dev/null
 	@touch $(STAMP)
 
-test: setup
+test: setup ## unit tests, then every notebook under the smoke profile (what CI runs)
 	$(PY) -m pytest -q
 	$(PY) -m roadside notebooks --profile smoke --out build/notebooks-smoke
 
-unit: setup
+unit: setup ## unit tests only
 	$(PY) -m pytest -q
 
-reproduce: setup
+reproduce: setup ## the whole study under PROFILE (default cpu): dataset, training, notebooks into results/
 	$(PY) -m roadside train --profile $(PROFILE)
 	$(PY) -m roadside notebooks --profile $(PROFILE) --out results/notebooks --results results
 
-lab: setup
-	$(VENV)/bin/jupyter lab notebooks
+# Headless: no browser, listens on IP:PORT (open the printed URL with its token); --allow-root when run as root.
+lab: setup ## JupyterLab on notebooks/ at IP:PORT (defaults 0.0.0.0:8888), no browser
+	$(VENV)/bin/jupyter lab notebooks --no-browser --ip=$(IP) --port=$(PORT) $(if $(filter 0,$(shell id -u)),--allow-root)
 
-lock: setup
+lock: setup ## rewrite requirements.lock from the working .venv (pip freeze)
 	{ echo "# Full pinned environment (pip freeze of a working setup). make setup installs exactly this."; \
 	  echo "# Regenerate with: make lock"; \
 	  $(PY) -m pip freeze --exclude-editable | grep -v '^roadside'; } > requirements.lock
 
-clean:
+clean: ## remove build/ (datasets in data/ and the .venv stay)
 	rm -rf build
