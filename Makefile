@@ -15,7 +15,7 @@ export YOLO_CONFIG_DIR := $(CURDIR)/build/ultralytics
 export MPLBACKEND := Agg
 
 .DEFAULT_GOAL := help
-.PHONY: help setup system test unit notebooks-smoke reproduce lab lock clean
+.PHONY: help setup system lint test unit notebooks-smoke reproduce lab lock clean
 
 help: ## list the targets (the default)
 	@echo "usage: make <target> [PROFILE=cpu|paper|smoke] [PORT=8888] [IP=0.0.0.0]"
@@ -34,6 +34,9 @@ $(STAMP): requirements.lock pyproject.toml
 	$(PY) -m pip install -q --no-deps --no-build-isolation -e .
 	$(PY) -m ipykernel install --sys-prefix --name python3 --display-name "Python 3 (roadside)" >/dev/null
 	@touch $(STAMP)
+
+lint: setup ## ruff check . (rules in pyproject.toml [tool.ruff])
+	$(VENV)/bin/ruff check .
 
 test: setup ## unit tests, then every notebook under the smoke profile (what CI runs)
 	$(PY) -m pytest -q

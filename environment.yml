@@ -35,4 +35,5 @@ dependencies:
       - pytest==9.2.0
       - shapely==2.2.0
       - pycocotools==2.0.11
+      - ruff==0.17.7
       - -e .
