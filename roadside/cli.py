@@ -9,9 +9,14 @@ from pathlib import Path
 
 
 def _notebooks(args: argparse.Namespace) -> int:
+    from roadside.config import ConfigError
     from roadside.notebooks import run_notebooks
 
-    run_notebooks(args.profile, args.out, results_dir=args.results, only=args.only)
+    try:
+        run_notebooks(args.profile, args.out, results_dir=args.results, only=args.only)
+    except ConfigError as err:  # an unknown or invalid profile: one line, before any kernel starts
+        print(f"error: {err}", file=sys.stderr)
+        return 2
     return 0
 
 

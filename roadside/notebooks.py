@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from roadside.config import load_profile
 from roadside.paths import NOTEBOOKS_DIR
 
 
@@ -19,7 +20,10 @@ def run_notebooks(profile: str, out_dir: str | Path, results_dir: str | Path | N
     Each notebook gets the parameters ``profile`` and ``results_dir`` (where its tables, figures
     and metrics go; empty: ``build/results-<profile>``); the executed copy goes to ``out_dir``.
     Returns the executed notebooks' paths. A failing cell raises papermill's error, naming the notebook.
+    The profile is loaded here first, so an unknown or invalid one raises ``ConfigError`` (naming the
+    file) before any kernel starts or ``out_dir`` is made.
     """
+    load_profile(profile)
     import papermill
 
     out_dir = Path(out_dir)
