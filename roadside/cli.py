@@ -92,7 +92,7 @@ def _train2d(args: argparse.Namespace) -> int:
     data = args.data or default_dataset_dir(profile)
     run_dir = args.run or profile_run_dir(cfg, data)
     try:
-        result = train(cfg, data, run_dir, resume=not args.restart)
+        result = train(cfg, data, run_dir, resume=not args.restart, verbose=args.verbose)
     except (RunConfigMismatch, FileExistsError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
@@ -259,6 +259,8 @@ def build_parser() -> argparse.ArgumentParser:
     t2.add_argument("--data", help="KITTI dataset folder (default the profile's, data/<profile>-<fingerprint>)")
     t2.add_argument("--run", help="run folder (default build/detect2d/runs/<model>-<config and data key>)")
     t2.add_argument("--restart", action="store_true", help="start over instead of resuming an unfinished run")
+    t2.add_argument("--verbose", action="store_true",
+                    help="ultralytics' own output (arguments, layer table, progress bars) instead of one line per epoch")
     t2.set_defaults(func=_train2d)
 
     p2 = sub.add_parser("predict2d", help="write KITTI 2D prediction files PRED/label_K/ID.txt for a split")

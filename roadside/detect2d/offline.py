@@ -17,6 +17,11 @@ GPU a download of ``yolo26n.pt`` for its AMP self-test. :func:`setup` closes eac
 
 Importing ultralytics also sets global numpy and torch print options; :func:`setup` puts them back.
 
+Output: :func:`setup` adds a filter to ultralytics' ``LOGGER`` that strips ANSI colour codes from
+every record (a notebook or a log file shows them as ``[34m[1m`` noise), and :func:`quiet` raises
+that logger to WARNING for a block (training: no argument dump, layer table or per-batch bars,
+which ultralytics disables when its logger is above INFO).
+
 Every module of :mod:`roadside.detect2d` that needs ultralytics calls :func:`ultralytics_module`
 (or :func:`setup`) first and imports ultralytics inside the function, never at module level.
 The AMP self-test is handled where training starts (:mod:`roadside.detect2d.train`).
@@ -25,7 +30,9 @@ The AMP self-test is handled where training starts (:mod:`roadside.detect2d.trai
 from __future__ import annotations
 
 import contextlib
+import logging
 import os
+import re
 import shutil
 import sys
 from collections.abc import Iterator
@@ -53,7 +60,30 @@ _SETTINGS = {
     "openvino_msg": False,
 }
 
+#: ANSI escape sequences (colours, ``\x1b[K`` line clears) as ultralytics writes them.
+ANSI_ESCAPE = re.compile(r"\x1b\[[0-9;?]*[A-Za-z]")
+
 _done = False
+
+
+def strip_ansi(text: str) -> str:
+    r"""``text`` without ANSI escape sequences.
+
+    >>> strip_ansi("\x1b[34m\x1b[1mtrain: \x1b[0mScanning")
+    'train: Scanning'
+    """
+    return ANSI_ESCAPE.sub("", text)
+
+
+class _StripAnsi(logging.Filter):
+    """A logging filter that formats the record's message once and removes its colour codes."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        record.msg, record.args = strip_ansi(record.getMessage()), None
+        return True
+
+
+_STRIP_ANSI = _StripAnsi()
 
 
 class OfflineSetupError(RuntimeError):
@@ -136,8 +166,31 @@ def setup() -> Path:
               "datasets_dir": str(base / "datasets")}
     if any(uu.SETTINGS.get(k) != v for k, v in wanted.items()):
         uu.SETTINGS.update(wanted)
+    if _STRIP_ANSI not in uu.LOGGER.filters:
+        uu.LOGGER.addFilter(_STRIP_ANSI)
     _done = True
     return user_dir
+
+
+@contextlib.contextmanager
+def quiet(enabled: bool = True) -> Iterator[None]:
+    """Ultralytics' ``LOGGER`` at WARNING inside the block (warnings and errors still show), its level restored after.
+
+    With the logger above INFO, ultralytics' progress bars (``ultralytics.utils.tqdm.TQDM``) made
+    inside the block are disabled too. ``enabled=False``: a no-op (its usual output).
+    """
+    setup()
+    if not enabled:
+        yield
+        return
+    import ultralytics.utils as uu
+
+    before = uu.LOGGER.level
+    uu.LOGGER.setLevel(max(before, logging.WARNING))
+    try:
+        yield
+    finally:
+        uu.LOGGER.setLevel(before)
 
 
 def ultralytics_module() -> ModuleType:

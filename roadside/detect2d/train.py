@@ -32,6 +32,11 @@ machine) for the rest of the process; :func:`train` sets ``Train2DConfig.threads
 core) once the trainer has picked its device, and restores the previous count when it returns. On a GPU, ultralytics' AMP self-test would download ``yolo26n.pt``; it is replaced for the
 duration of training by :func:`offline_amp_check`, which compares FP32 and autocast outputs of the
 model being trained instead.
+
+Output: by default ultralytics is quiet during training (:func:`roadside.detect2d.offline.quiet`:
+no argument dump, layer table or per-batch bars, no colour codes; a notebook cell stays short) and
+:func:`train` prints one line per finished epoch instead (:func:`epoch_line`); ``verbose=True``
+gives ultralytics' own output.
 """
 
 from __future__ import annotations
@@ -270,11 +275,25 @@ def _write_curve(path: Path, rows: list[dict[str, float]]) -> None:
     write_text_atomic(path, buf.getvalue())
 
 
-class _Recorder:
-    """Ultralytics callbacks that keep ``curve.csv``, our weights files and ``state.json`` up to date."""
+def epoch_line(row: dict[str, float], epochs: int) -> str:
+    """The progress line :func:`train` prints after an epoch (a :data:`CURVE_COLUMNS` row).
 
-    def __init__(self, run_dir: Path, signature: dict, names: tuple[str, ...], imgsz: int):
+    >>> epoch_line({"epoch": 3, "epoch_s": 61.2, "train_box_loss": 1.25, "train_cls_loss": 0.9,
+    ...             "train_dfl_loss": 1.01, "precision": 0.5, "recall": 0.4, "map50": 0.41, "map50_95": 0.2}, 300)
+    'epoch 3/300: loss box 1.250 cls 0.900 dfl 1.010 | val P 0.500 R 0.400 mAP50 0.410 mAP50-95 0.200 | 61 s'
+    """
+    return (f"epoch {row['epoch']}/{epochs}: loss box {row['train_box_loss']:.3f} cls {row['train_cls_loss']:.3f} "
+            f"dfl {row['train_dfl_loss']:.3f} | val P {row['precision']:.3f} R {row['recall']:.3f} "
+            f"mAP50 {row['map50']:.3f} mAP50-95 {row['map50_95']:.3f} | {row['epoch_s']:.0f} s")
+
+
+class _Recorder:
+    """Ultralytics callbacks that keep ``curve.csv``, our weights files and ``state.json`` up to date
+    (and, with ``progress``, print :func:`epoch_line` after each epoch)."""
+
+    def __init__(self, run_dir: Path, signature: dict, names: tuple[str, ...], imgsz: int, progress: bool = False):
         self.run_dir, self.signature, self.names, self.imgsz = run_dir, signature, names, imgsz
+        self.progress = progress
         self.t0 = time.perf_counter()
 
     def on_train_epoch_start(self, trainer) -> None:
@@ -294,6 +313,8 @@ class _Recorder:
             save_weights(self.run_dir / "detector_best.pt", net, self.names, epoch, self.imgsz)
         _write_curve(curve, rows)
         self._state(epochs_done=epoch, epochs=int(trainer.epochs), finished=False)
+        if self.progress:
+            print(epoch_line(row, int(trainer.epochs)), flush=True)
 
     def on_train_end(self, trainer) -> None:
         rows = read_curve(self.run_dir / "curve.csv")
@@ -324,7 +345,8 @@ def _result(run_dir: Path, view: YoloView) -> TrainResult:
 
 
 def train(cfg: Detect2DConfig, dataset_root: str | Path, run_dir: str | Path, resume: bool = True,
-          view_dir: str | Path | None = None, callbacks: dict[str, Callable] | None = None) -> TrainResult:
+          view_dir: str | Path | None = None, callbacks: dict[str, Callable] | None = None,
+          verbose: bool = False) -> TrainResult:
     """Train (or resume, or just return) the detector of ``cfg`` on a KITTI dataset folder.
 
     Args:
@@ -336,6 +358,8 @@ def train(cfg: Detect2DConfig, dataset_root: str | Path, run_dir: str | Path, re
         view_dir: where the dataset view goes (default: per dataset under ``build/detect2d/views``).
         callbacks: extra ultralytics callbacks ``{event: fn(trainer)}``, run after this module's own
             (so at ``on_model_save`` the epoch's records are already written).
+        verbose: ultralytics' own output (arguments, layer table, progress bars); False: ultralytics
+            shows only warnings and errors, and one line per epoch is printed (:func:`epoch_line`).
 
     Raises:
         RunConfigMismatch: ``run_dir`` holds a run of another configuration (and ``resume`` is True).
@@ -365,7 +389,7 @@ def train(cfg: Detect2DConfig, dataset_root: str | Path, run_dir: str | Path, re
         resumable = False
     run_dir.mkdir(parents=True, exist_ok=True)
 
-    recorder = _Recorder(run_dir, signature, cfg.class_names, cfg.train.imgsz)
+    recorder = _Recorder(run_dir, signature, cfg.class_names, cfg.train.imgsz, progress=not verbose)
     cpu_bf16 = on_cpu(cfg.train.device) and resolve_train_precision(cfg.train.precision, cfg.train.device) == "bf16"
 
     threads = cfg.train.threads or os.cpu_count() or 1
@@ -379,7 +403,8 @@ def train(cfg: Detect2DConfig, dataset_root: str | Path, run_dir: str | Path, re
         for event, fn in (callbacks or {}).items():
             model.add_callback(event, fn)
 
-    with _no_download_amp_check(), _cpu_bf16(cpu_bf16), _cpu_threads(threads) as set_threads:
+    with offline.quiet(not verbose), _no_download_amp_check(), _cpu_bf16(cpu_bf16), \
+            _cpu_threads(threads) as set_threads:
         if resumable:
             model = YOLO(str(last), task="detect")
             attach(model)

@@ -1,9 +1,12 @@
 import dataclasses
+import io
+import logging
 
 import numpy as np
 import pytest
 import torch
 
+from roadside.detect2d import offline
 from roadside.detect2d.model import load_weights
 from roadside.detect2d.predict import Detector
 from roadside.detect2d.train import (
@@ -39,6 +42,49 @@ def test_tiny_run_leaves_checkpoints_and_curve(tiny_run):
     assert read_state(run)["finished"] is True
     model = load_weights(tiny_run.weights)
     assert model.names == ("vehicle",) and 1 <= model.trained_epochs <= 2 and model.train_imgsz == 64
+
+
+@pytest.fixture
+def ultralytics_log():
+    """What ultralytics' LOGGER emits during the test, read from a handler of our own (its own handler
+    keeps the ``sys.stdout`` of the moment ultralytics was imported, which pytest may have replaced since)."""
+    offline.setup()
+    from ultralytics.utils import LOGGER
+
+    buf = io.StringIO()
+    handler = logging.StreamHandler(buf)
+    LOGGER.addHandler(handler)
+    try:
+        yield buf
+    finally:
+        LOGGER.removeHandler(handler)
+
+
+@pytest.mark.slow
+def test_training_prints_one_plain_line_per_epoch(tiny_dataset, tmp_path, capfd, ultralytics_log):
+    """What a notebook cell shows: no ultralytics argument dump, layer table, bars or colour codes."""
+    result = train(TINY, tiny_dataset, tmp_path / "run", view_dir=tmp_path / "view")
+    out, err = capfd.readouterr()
+    log = ultralytics_log.getvalue()
+    assert "\x1b[" not in out + err + log
+    assert len(out.splitlines()) < 6 and len(log.splitlines()) < 4, out + log
+    epochs = [ln for ln in out.splitlines() if ln.startswith("epoch ")]
+    assert [ln.split(":")[0] for ln in epochs] == ["epoch 1/2", "epoch 2/2"] and "mAP50" in epochs[0]
+    assert "engine/trainer" not in out + log and "params" not in out + log  # the argument dump, the layer table
+    assert result.epochs == 2
+
+
+def test_ultralytics_log_lines_lose_their_colour_codes(ultralytics_log):
+    from ultralytics.utils import LOGGER, colorstr
+
+    LOGGER.info(f"{colorstr('train:')} coloured %s", "message")
+    with offline.quiet():
+        LOGGER.info("hidden while quiet")
+        LOGGER.warning("warnings still show")
+    LOGGER.info("shown again")
+    lines = ultralytics_log.getvalue().splitlines()  # ultralytics' own formatter prefixes "WARNING" to the record
+    assert len(lines) == 3 and lines[0] == "train: coloured message" and lines[1].endswith("warnings still show")
+    assert lines[2] == "shown again"
 
 
 @pytest.mark.slow
