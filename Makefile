@@ -7,6 +7,8 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.setup-stamp
 PROFILE ?= cpu
+# The committed cpu run fills results/; any other profile's run goes to results/<profile>/ (never over it).
+RESULTS := $(if $(filter cpu,$(PROFILE)),results,results/$(PROFILE))
 PORT ?= 8888
 IP ?= 0.0.0.0
 export PYOPENGL_PLATFORM := egl
@@ -15,7 +17,7 @@ export YOLO_CONFIG_DIR := $(CURDIR)/build/ultralytics
 export MPLBACKEND := Agg
 
 .DEFAULT_GOAL := help
-.PHONY: help setup system lint test unit notebooks-smoke reproduce lab lock clean
+.PHONY: help setup system lint test unit reproduce lab lock clean
 
 help: ## list the targets (the default)
 	@echo "usage: make <target> [PROFILE=cpu|paper|smoke] [PORT=8888] [IP=0.0.0.0]"
@@ -45,9 +47,9 @@ test: setup ## unit tests, then every notebook under the smoke profile (what CI 
 unit: setup ## unit tests only
 	$(PY) -m pytest -q
 
-reproduce: setup ## the whole study under PROFILE (default cpu): dataset, training, notebooks into results/
+reproduce: setup ## the whole study under PROFILE (default cpu): dataset, training, notebooks into results/ (other profiles: results/PROFILE/)
 	$(PY) -m roadside train --profile $(PROFILE)
-	$(PY) -m roadside notebooks --profile $(PROFILE) --out results/notebooks --results results
+	$(PY) -m roadside notebooks --profile $(PROFILE) --out $(RESULTS)/notebooks --results results
 
 # Headless: no browser, listens on IP:PORT (open the printed URL with its token); --allow-root when run as root.
 lab: setup ## JupyterLab on notebooks/ at IP:PORT (defaults 0.0.0.0:8888), no browser
