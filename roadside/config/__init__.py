@@ -11,6 +11,7 @@ that every layer can take its own section without importing the layer that uses 
 * :mod:`~roadside.config.detect3d`  ``detect3d:`` PointPillars variants and budgets: ``Train3DConfig``, ``Infer3DConfig``
 * :mod:`~roadside.config.evaluate`  ``evaluate:`` the KITTI / COCO protocol settings
 * :mod:`~roadside.config.fusion`    ``fusion:`` late-fusion thresholds and the gain study
+* :mod:`~roadside.config.track`     ``track:`` the multi-object tracker over the twin states
 * :mod:`~roadside.config.profile`   ``Profile`` (all sections) and ``load_profile``
 
 The names used everywhere are importable from the package itself::

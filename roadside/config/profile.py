@@ -24,6 +24,7 @@ from roadside.config.evaluate import EvalConfig
 from roadside.config.fusion import FusionConfig
 from roadside.config.rig import RigConfig
 from roadside.config.schema import from_dict
+from roadside.config.track import TrackConfig
 from roadside.paths import CONFIGS_DIR
 
 
@@ -40,6 +41,7 @@ class Profile:
     detect2d: Detect2DConfig = field(default_factory=Detect2DConfig)
     fusion: FusionConfig = field(default_factory=FusionConfig)
     detect3d: Detect3DConfig = field(default_factory=Detect3DConfig)
+    track: TrackConfig = field(default_factory=TrackConfig)
 
 
 
