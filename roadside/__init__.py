@@ -22,6 +22,7 @@ detectors                  ``detect2d/`` (YOLO via ultralytics), ``detect3d/`` (
                            the same job has the same module name on both sides: train, predict, speed, report
 views                      ``plots/`` (matplotlib figures of data and detections)
 fusion                     ``fusion/`` (association, camera-only lift, the fused frame)
+track                      ``track/`` (Kalman tracking of the twin states across frames: ids, velocities)
 twin                       ``twin/`` (gain, cases, Figs. 5-6 views, animation)
 applications               ``online`` (the near-real-time loop), ``pipeline`` and ``training`` (cached stages
                            for notebooks and ``make reproduce``), ``notebooks``, ``cli``
@@ -42,6 +43,7 @@ LAYERS = (
     "detect2d", "detect3d",
     "plots",
     "fusion",
+    "track",
     "twin",
     "online", "pipeline", "training", "notebooks", "cli", "__main__",
 )

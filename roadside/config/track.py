@@ -36,10 +36,14 @@ class TrackConfig:
         camera_max_sigma_m: cap of a camera-only centre's standard deviation along the ray (m), so
             a lift near the horizon still constrains the track a little. Range [camera_min_sigma_m, 1000].
         gate_chi2: a detection may update a track when its squared Mahalanobis distance to the
-            prediction is at most this (9.21: the 99 % quantile of chi^2 with 2 degrees of
-            freedom). Range (0, 100].
+            prediction is at most this (16: the 99.97 % quantile of chi^2 with 2 degrees of
+            freedom; the 99 % gate, 9.21, turned 1 % of a vehicle's detections into spurious new
+            tracks in the synthetic scene, while the optimal assignment keeps a wide gate from
+            pairing the wrong vehicle). Range (0, 100].
         gate_max_m: and when its centre lies within this distance of the prediction (m), whatever
-            the covariances say (one lane and a half of an elongated camera ray). Range (0, 100].
+            the covariances say: a cap for absurd pairs, wide enough for a camera-only lift 85 m
+            out (about 10 m standard deviation along the ray with the defaults; 8 m tripled the
+            id switches of far vehicles in the synthetic scene). Range (0, 100].
         n_init: a tentative track is confirmed after this many updates. Range [1, 100].
         tentative_max_misses: a tentative track is deleted after more consecutive frames without
             a detection than this. Range [0, 100].
@@ -63,8 +67,8 @@ class TrackConfig:
     camera_pixel_sigma_px: float = 1.5
     camera_min_sigma_m: float = 0.5
     camera_max_sigma_m: float = 30.0
-    gate_chi2: float = 9.21
-    gate_max_m: float = 8.0
+    gate_chi2: float = 16.0
+    gate_max_m: float = 25.0
     n_init: int = 3
     tentative_max_misses: int = 1
     max_age_s: float = 1.0

@@ -1,0 +1,255 @@
+"""Track management: the twin states of consecutive frames in, the same states with track ids out.
+
+Each :meth:`Tracker.update` takes one frame's :class:`~roadside.detections.state.TwinState` (world
+frame) and
+
+1. predicts every track to the frame's ``time_s`` (:mod:`roadside.track.motion`; ``dt`` from the
+   previous frame, ``default_dt_s`` when the time is NaN). A confirmed *stationary* track (speed
+   below ``stationary_speed_mps``) that is coasting is held in place at zero velocity, its position
+   variance growing by ``(stationary_speed_mps dt)^2`` per step, so a queued vehicle hidden from
+   the pole waits where it was and may creep forward a little;
+2. gives each object its measurement covariance by source (:mod:`roadside.track.noise`: LiDAR and
+   matched precise and isotropic, camera-only elongated along the viewing ray, growing with range);
+3. assigns objects to tracks (:mod:`roadside.track.associate`, Mahalanobis-gated optimal
+   assignment) and updates the assigned tracks. A track keeps its id whichever source updates
+   it, so a vehicle first tracked from camera-only lifts far out keeps its id when LiDAR
+   detections take over (its covariance is long along the ray, as the lifts' error was), and a
+   confirmed track that loses its LiDAR detection goes on with the camera-only ones;
+4. starts a tentative track at every unassigned object; a tentative track becomes confirmed
+   after ``n_init`` updates and is deleted after more than ``tentative_max_misses`` consecutive
+   misses (a spurious single detection never gets confirmed); a confirmed track without a
+   detection is ``coasting`` and is deleted after ``max_age_s`` without one, or after
+   ``stationary_max_age_s`` when it is stationary.
+
+Size and yaw: a LiDAR-backed update blends the box's size and yaw into the track's (weight
+``size_alpha``, yaw modulo pi); camera-only sizes and yaws (class defaults, the road prior) are
+used only until a LiDAR one arrives. A moving confirmed track's yaw points along its velocity.
+
+The output state has the input's objects in their order, each with the filtered centre, the
+track's size and yaw and the track columns (``track_id``, ``velocity``, ``age`` seconds,
+``track_status`` ``tentative`` or ``confirmed``), followed by the coasting tracks: predicted
+boxes with the source and class of their last detection and ``track_status`` ``coasting``. Input
+rows that are themselves ``coasting`` (a tracked file tracked again) are predictions, not
+detections, and are ignored. A new track's velocity is NaN until its second update.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from roadside.config.track import TrackConfig
+from roadside.detections.state import TwinState
+from roadside.fusion.sensors import SensorGeometry
+from roadside.track.associate import gated_assignment
+from roadside.track.motion import blend_angle, initiate, pairwise_mahalanobis, predict, update
+from roadside.track.noise import camera_poses, measurement_covariance
+
+_LIDAR_BACKED = ("lidar", "matched")
+
+
+class Tracker:
+    """Multi-object tracker over twin states (module docstring).
+
+    Args:
+        config: the ``track:`` settings.
+        geometry: the rig (camera positions for the camera-only covariances).
+
+    Tracks are held as column arrays over the ``T`` live tracks (``x`` ``(T, 4)``, ``P``
+    ``(T, 4, 4)``, ...), so one update costs a few array operations whatever ``T``.
+    """
+
+    def __init__(self, config: TrackConfig = TrackConfig(), geometry: SensorGeometry | None = None):
+        if geometry is None:
+            raise ValueError("Tracker needs the rig's SensorGeometry (camera positions)")
+        self.config = config
+        self.geometry = geometry
+        self._poses = camera_poses(geometry)
+        self._next_id = 0
+        self._time: float | None = None
+        self._reset_tracks()
+
+    def _reset_tracks(self) -> None:
+        self.x = np.zeros((0, 4))
+        self.P = np.zeros((0, 4, 4))
+        self.track_id = np.zeros(0, np.int64)
+        self.z = np.zeros(0)
+        self.size = np.zeros((0, 3))
+        self.yaw = np.zeros(0)
+        self.has_lidar = np.zeros(0, bool)
+        self.types = np.zeros(0, "<U16")
+        self.sources = np.zeros(0, "<U8")
+        self.score = np.zeros(0)
+        self.hits = np.zeros(0, np.int64)
+        self.misses = np.zeros(0, np.int64)
+        self.since_s = np.zeros(0)
+        self.age_s = np.zeros(0)
+        self.confirmed = np.zeros(0, bool)
+
+    _COLUMNS = ("x", "P", "track_id", "z", "size", "yaw", "has_lidar", "types", "sources", "score", "hits", "misses",
+                "since_s", "age_s", "confirmed")
+
+    def __len__(self) -> int:
+        """Live tracks (tentative, confirmed and coasting)."""
+        return len(self.track_id)
+
+    def _keep(self, mask: np.ndarray) -> None:
+        for name in self._COLUMNS:
+            setattr(self, name, getattr(self, name)[mask])
+
+    def _append(self, cols: dict) -> None:
+        for name in self._COLUMNS:
+            setattr(self, name, np.concatenate([getattr(self, name), cols[name]]))
+
+    @property
+    def stationary(self) -> np.ndarray:
+        """``(T,)`` bool: confirmed and slower than ``stationary_speed_mps``."""
+        return self.confirmed & (np.hypot(self.x[:, 2], self.x[:, 3]) < self.config.stationary_speed_mps)
+
+    def update(self, state: TwinState) -> TwinState:
+        """Track one frame (module docstring): ``state`` (world frame) -> the same objects with track columns,
+        then the coasting tracks. Frames must come in time order."""
+        cfg = self.config
+        t = state.time_s
+        if math.isnan(t):
+            t = 0.0 if self._time is None else self._time + cfg.default_dt_s
+        dt = 0.0 if self._time is None else t - self._time
+        if dt < 0:
+            raise ValueError(f"frame {state.frame_id!r} at {t} s comes before the previous frame ({self._time} s)")
+        self._time = t
+
+        # 1. predict
+        if len(self):
+            hold = self.stationary & (self.misses > 0)
+            old_x, old_p = self.x[hold], self.P[hold]
+            self.x, self.P = predict(self.x, self.P, dt, cfg.accel_sigma_mps2)
+            if hold.any():
+                old_x[:, 2:] = 0.0
+                old_p[:, 0, 0] += (cfg.stationary_speed_mps * dt) ** 2
+                old_p[:, 1, 1] += (cfg.stationary_speed_mps * dt) ** 2
+                self.x[hold], self.P[hold] = old_x, old_p
+            self.age_s = self.age_s + dt
+
+        # 2. detections and their covariances
+        rows = np.flatnonzero(state.track_status != "coasting")
+        boxes = state.boxes[rows]
+        src = state.sources[rows]
+        z = boxes[:, :2]
+        R = measurement_covariance(z, src, state.cameras[rows], self._poses, cfg)
+
+        # 3. association and update
+        n_t, n_d = len(self), len(rows)
+        if n_t and n_d:
+            d2, logdet = pairwise_mahalanobis(self.x, self.P, z, R)
+            dist2 = (z[None, :, 0] - self.x[:, None, 0]) ** 2 + (z[None, :, 1] - self.x[:, None, 1]) ** 2
+            ti, di = gated_assignment(d2 + logdet, (d2 <= cfg.gate_chi2) & (dist2 <= cfg.gate_max_m ** 2))
+        else:
+            ti, di = np.zeros(0, np.int64), np.zeros(0, np.int64)
+        det_track = np.full(n_d, -1, np.int64)  # row of the track each detection updates / starts
+        det_track[di] = ti
+        if len(ti):
+            self._update_tracks(ti, boxes[di], src[di], state.types[rows][di], state.scores[rows][di], z[di], R[di])
+        hit = np.zeros(n_t, bool)
+        hit[ti] = True
+        self.misses[~hit] += 1
+        self.since_s[~hit] += dt
+
+        # 4. deletion, then births
+        stationary = self.stationary
+        dead = np.where(self.confirmed,
+                        (self.since_s > cfg.max_age_s) & ~(stationary & (self.since_s <= cfg.stationary_max_age_s)),
+                        self.misses > cfg.tentative_max_misses)
+        remap = np.cumsum(~dead) - 1  # old row -> new row
+        self._keep(~dead)
+        hit = hit[~dead]
+        if n_t:
+            det_track = np.where(det_track >= 0, remap[np.maximum(det_track, 0)], -1)
+        born = np.flatnonzero(det_track < 0)
+        if len(born):
+            det_track[born] = len(self) + np.arange(len(born))
+            self._birth(boxes[born], src[born], state.types[rows][born], state.scores[rows][born], z[born], R[born])
+            hit = np.concatenate([hit, np.ones(len(born), bool)])
+        self._align_yaw()
+        return self._output(state, rows, det_track, hit)
+
+    def _update_tracks(self, ti, boxes, src, types, scores, z, R) -> None:
+        cfg = self.config
+        self.x[ti], self.P[ti] = update(self.x[ti], self.P[ti], z, R)
+        lid = np.isin(src, _LIDAR_BACKED)
+        had = self.has_lidar[ti]
+        a = np.where(lid & had, cfg.size_alpha, 1.0)  # first LiDAR size replaces a class default
+        take = lid | ~had  # camera sizes only until a LiDAR one arrives
+        size, yaw = self.size[ti], self.yaw[ti]
+        size[take] = (1 - a[take, None]) * size[take] + a[take, None] * boxes[take, 3:6]
+        yaw[take] = blend_angle(yaw[take], boxes[take, 6], a[take])
+        self.size[ti], self.yaw[ti] = size, yaw
+        self.z[ti] = np.where(take, boxes[:, 2], self.z[ti])
+        self.has_lidar[ti] = had | lid
+        generic = np.char.lower(types.astype(str)) == "vehicle"  # the 2D detector's one class names nothing
+        self.types[ti] = np.where(generic & (self.types[ti] != ""), self.types[ti], types)
+        self.sources[ti] = src
+        self.score[ti] = scores
+        self.hits[ti] += 1
+        self.misses[ti] = 0
+        self.since_s[ti] = 0.0
+        self.confirmed[ti] |= self.hits[ti] >= cfg.n_init
+
+    def _birth(self, boxes, src, types, scores, z, R) -> None:
+        n = len(z)
+        x, P = initiate(z, R, self.config.init_speed_sigma_mps)
+        self._append({
+            "x": x, "P": P, "track_id": self._next_id + np.arange(n, dtype=np.int64), "z": boxes[:, 2],
+            "size": boxes[:, 3:6].copy(), "yaw": boxes[:, 6].copy(), "has_lidar": np.isin(src, _LIDAR_BACKED),
+            "types": types.astype("<U16"), "sources": src.astype("<U8"), "score": scores.astype(np.float64),
+            "hits": np.ones(n, np.int64), "misses": np.zeros(n, np.int64), "since_s": np.zeros(n),
+            "age_s": np.zeros(n), "confirmed": np.full(n, self.config.n_init <= 1),
+        })
+        self._next_id += n
+
+    def _align_yaw(self) -> None:
+        """A moving confirmed track's box points along its velocity (a LiDAR yaw is ambiguous by pi)."""
+        moving = self.confirmed & ~self.stationary
+        if moving.any():
+            heading = np.arctan2(self.x[moving, 3], self.x[moving, 2])
+            yaw = self.yaw[moving]
+            self.yaw[moving] = np.where(np.cos(yaw - heading) < 0, (yaw + 2 * np.pi) % (2 * np.pi) - np.pi, yaw)
+
+    def _boxes(self, tr: np.ndarray) -> np.ndarray:
+        return np.column_stack([self.x[tr, :2], self.z[tr], self.size[tr], self.yaw[tr]])
+
+    def _velocity(self, tr: np.ndarray) -> np.ndarray:
+        return np.where((self.hits[tr] >= 2)[:, None], self.x[tr, 2:], np.nan)
+
+    def _output(self, state: TwinState, rows: np.ndarray, det_track: np.ndarray, hit: np.ndarray) -> TwinState:
+        coast = np.flatnonzero(~hit & self.confirmed)
+        n_d, n_c = len(rows), len(coast)
+        tr = det_track
+        status = np.where(self.confirmed[tr], "confirmed", "tentative").astype("<U10")
+
+        def both(det_values, coast_values):
+            return np.concatenate([det_values, coast_values])
+
+        return TwinState(
+            frame_id=state.frame_id, time_s=state.time_s, ids=np.arange(n_d + n_c, dtype=np.int64),
+            types=both(state.types[rows], self.types[coast]).astype("<U16"),
+            sources=both(state.sources[rows], self.sources[coast]).astype("<U8"),
+            boxes=both(self._boxes(tr), self._boxes(coast)).reshape(-1, 7),
+            scores=both(state.scores[rows], self.score[coast]),
+            lidar_scores=both(state.lidar_scores[rows], np.full(n_c, np.nan)),
+            camera_scores=both(state.camera_scores[rows], np.full(n_c, np.nan)),
+            cameras=both(state.cameras[rows], np.full(n_c, -1, np.int64)),
+            bbox=both(state.bbox[rows], np.full((n_c, 4), np.nan)).reshape(-1, 4),
+            lidar_index=both(state.lidar_index[rows], np.full(n_c, -1, np.int64)),
+            camera_index=both(state.camera_index[rows], np.full(n_c, -1, np.int64)),
+            track_id=both(self.track_id[tr], self.track_id[coast]),
+            velocity=both(self._velocity(tr), self._velocity(coast)).reshape(-1, 2),
+            age=both(self.age_s[tr], self.age_s[coast]),
+            track_status=both(status, np.full(n_c, "coasting", "<U10")),
+        )
+
+
+def track_states(states, config: TrackConfig, geometry: SensorGeometry) -> list[TwinState]:
+    """Track a sequence of frames (in time order) with one new :class:`Tracker`."""
+    tracker = Tracker(config, geometry)
+    return [tracker.update(s) for s in states]
