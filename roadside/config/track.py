@@ -40,10 +40,12 @@ class TrackConfig:
             freedom; the 99 % gate, 9.21, turned 1 % of a vehicle's detections into spurious new
             tracks in the synthetic scene, while the optimal assignment keeps a wide gate from
             pairing the wrong vehicle). Range (0, 100].
-        gate_max_m: and when its centre lies within this distance of the prediction (m), whatever
-            the covariances say: a cap for absurd pairs, wide enough for a camera-only lift 85 m
-            out (about 10 m standard deviation along the ray with the defaults; 8 m tripled the
-            id switches of far vehicles in the synthetic scene). Range (0, 100].
+        gate_max_m: a LiDAR-backed detection may update a track last updated by a LiDAR-backed
+            one only within this distance of its prediction (m), whatever the covariances say:
+            two precise boxes this far apart are two vehicles. Pairs with a camera-only side are
+            gated by ``gate_chi2`` alone (a lift 85 m out spreads about 10 m along the ray with
+            the defaults; a distance cap on them tripled the id switches of far vehicles in the
+            synthetic scene). Range (0, 100].
         n_init: a tentative track is confirmed after this many updates. Range [1, 100].
         tentative_max_misses: a tentative track is deleted after more consecutive frames without
             a detection than this. Range [0, 100].
@@ -68,7 +70,7 @@ class TrackConfig:
     camera_min_sigma_m: float = 0.5
     camera_max_sigma_m: float = 30.0
     gate_chi2: float = 16.0
-    gate_max_m: float = 25.0
+    gate_max_m: float = 8.0
     n_init: int = 3
     tentative_max_misses: int = 1
     max_age_s: float = 1.0

@@ -70,16 +70,18 @@ def pairwise_mahalanobis(x: np.ndarray, P: np.ndarray, z: np.ndarray, R: np.ndar
 
     Args:
         x: ``(T, 4)`` predicted states; P: ``(T, 4, 4)`` their covariances.
-        z: ``(D, 2)`` detected centres (m); R: ``(D, 2, 2)`` their covariances (m^2).
+        z: ``(D, 2)`` detected centres (m); R: ``(D, 2, 2)`` their covariances (m^2), or
+            ``(T, D, 2, 2)`` one per pair.
 
     Returns:
         ``d2`` ``(T, D)`` (dimensionless, chi^2 with 2 dof when the models hold) and ``logdet``
         ``(T, D)`` ``log det S`` with ``S = H P H^T + R`` (``d2 + logdet`` is the negative
         log-likelihood up to a constant).
     """
-    s00 = P[:, None, 0, 0] + R[None, :, 0, 0]
-    s01 = P[:, None, 0, 1] + R[None, :, 0, 1]
-    s11 = P[:, None, 1, 1] + R[None, :, 1, 1]
+    R = R[None] if R.ndim == 3 else R
+    s00 = P[:, None, 0, 0] + R[..., 0, 0]
+    s01 = P[:, None, 0, 1] + R[..., 0, 1]
+    s11 = P[:, None, 1, 1] + R[..., 1, 1]
     i00, i01, i11, det = _inv2(s00, s01, s11)
     dx = z[None, :, 0] - x[:, None, 0]
     dy = z[None, :, 1] - x[:, None, 1]

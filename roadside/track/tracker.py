@@ -9,9 +9,13 @@ frame) and
    variance growing by ``(stationary_speed_mps dt)^2`` per step, so a queued vehicle hidden from
    the pole waits where it was and may creep forward a little;
 2. gives each object its measurement covariance by source (:mod:`roadside.track.noise`: LiDAR and
-   matched precise and isotropic, camera-only elongated along the viewing ray, growing with range);
+   matched precise and isotropic, camera-only elongated along the viewing ray, growing with range;
+   for a track-detection pair the camera-only one is taken at the track's predicted position);
 3. assigns objects to tracks (:mod:`roadside.track.associate`, Mahalanobis-gated optimal
-   assignment) and updates the assigned tracks. A track keeps its id whichever source updates
+   assignment; a LiDAR-backed object and a track last updated by one are also held to
+   ``gate_max_m``, while a pair with a camera-only side is gated by the Mahalanobis test alone,
+   since the lift's long spread along the ray is what the covariance models) and updates the
+   assigned tracks. A track keeps its id whichever source updates
    it, so a vehicle first tracked from camera-only lifts far out keeps its id when LiDAR
    detections take over (its covariance is long along the ray, as the lifts' error was), and a
    confirmed track that loses its LiDAR detection goes on with the camera-only ones;
@@ -109,14 +113,16 @@ class Tracker:
 
     def update(self, state: TwinState) -> TwinState:
         """Track one frame (module docstring): ``state`` (world frame) -> the same objects with track columns,
-        then the coasting tracks. Frames must come in time order."""
+        then the coasting tracks. Frames come in time order; a frame earlier than the previous one
+        starts a new sequence (all tracks dropped; new ids continue the count, so they stay unique)."""
         cfg = self.config
         t = state.time_s
         if math.isnan(t):
             t = 0.0 if self._time is None else self._time + cfg.default_dt_s
         dt = 0.0 if self._time is None else t - self._time
-        if dt < 0:
-            raise ValueError(f"frame {state.frame_id!r} at {t} s comes before the previous frame ({self._time} s)")
+        if dt < 0:  # a new sequence (the next scenario of a split): start over, ids go on counting
+            self._reset_tracks()
+            dt = 0.0
         self._time = t
 
         # 1. predict
@@ -141,15 +147,18 @@ class Tracker:
         # 3. association and update
         n_t, n_d = len(self), len(rows)
         if n_t and n_d:
-            d2, logdet = pairwise_mahalanobis(self.x, self.P, z, R)
+            R_pair = self._pair_covariance(R, src, state.cameras[rows])
+            d2, logdet = pairwise_mahalanobis(self.x, self.P, z, R_pair)
             dist2 = (z[None, :, 0] - self.x[:, None, 0]) ** 2 + (z[None, :, 1] - self.x[:, None, 1]) ** 2
-            ti, di = gated_assignment(d2 + logdet, (d2 <= cfg.gate_chi2) & (dist2 <= cfg.gate_max_m ** 2))
+            precise = np.isin(self.sources, _LIDAR_BACKED)[:, None] & np.isin(src, _LIDAR_BACKED)[None, :]
+            ti, di = gated_assignment(d2 + logdet, (d2 <= cfg.gate_chi2) & ~(precise & (dist2 > cfg.gate_max_m ** 2)))
         else:
             ti, di = np.zeros(0, np.int64), np.zeros(0, np.int64)
         det_track = np.full(n_d, -1, np.int64)  # row of the track each detection updates / starts
         det_track[di] = ti
         if len(ti):
-            self._update_tracks(ti, boxes[di], src[di], state.types[rows][di], state.scores[rows][di], z[di], R[di])
+            self._update_tracks(ti, boxes[di], src[di], state.types[rows][di], state.scores[rows][di], z[di],
+                                R_pair[ti, di])
         hit = np.zeros(n_t, bool)
         hit[ti] = True
         self.misses[~hit] += 1
@@ -172,6 +181,23 @@ class Tracker:
             hit = np.concatenate([hit, np.ones(len(born), bool)])
         self._align_yaw()
         return self._output(state, rows, det_track, hit)
+
+    def _pair_covariance(self, R: np.ndarray, src: np.ndarray, cameras: np.ndarray) -> np.ndarray:
+        """``(T, D, 2, 2)`` covariance of each detection as a measurement of each track.
+
+        A camera-only lift's error depends on the object's true range, and a lift that fell
+        short of it reads as nearer and more precise than it is; so a camera-only detection's
+        covariance for a pair is taken at the track's predicted position (its range and ray),
+        the better estimate of where the object is. LiDAR-backed ones are the same for all pairs.
+        """
+        n_t = len(self)
+        R_pair = np.broadcast_to(R, (n_t, *R.shape)).copy()
+        cam = np.flatnonzero(src == "camera")
+        if len(cam):
+            xy = np.broadcast_to(self.x[:, None, :2], (n_t, len(cam), 2)).reshape(-1, 2)
+            R_pair[:, cam] = measurement_covariance(xy, np.full(len(xy), "camera"), np.tile(cameras[cam], n_t),
+                                                    self._poses, self.config).reshape(n_t, len(cam), 2, 2)
+        return R_pair
 
     def _update_tracks(self, ti, boxes, src, types, scores, z, R) -> None:
         cfg = self.config
