@@ -1,0 +1,110 @@
+import dataclasses
+
+import numpy as np
+
+from roadside.track.tracker import Tracker, track_states
+from tests.track.helpers import CONFIG, DT, GEOM, frame
+
+
+def drive(start, velocity, frames):
+    return [np.asarray(start, dtype=np.float64) + np.asarray(velocity) * f * DT for f in range(frames)]
+
+
+def test_ids_persist_over_a_half_second_detection_gap():
+    rng = np.random.default_rng(2)
+    path = drive([-35.0, -1.75], [10.0, 0.0], 40)
+    tracker = Tracker(CONFIG, GEOM)
+    outs = []
+    for f, xy in enumerate(path):
+        gap = 15 <= f < 20  # 5 frames, 0.5 s: nothing detected
+        outs.append(tracker.update(frame(f, [] if gap else [xy], [] if gap else ["lidar"], rng)))
+    assert len({o.track_id[0] for o in outs[3:]}) == 1
+    coast = outs[17]
+    assert coast.track_status.tolist() == ["coasting"] and coast.sources[0] == "lidar"
+    assert abs(coast.boxes[0, 0] - path[17][0]) < 1.0  # predicted on with the velocity
+    assert outs[20].track_status[0] == "confirmed"
+
+
+def test_a_coasting_moving_track_is_deleted_after_max_age():
+    tracker = Tracker(CONFIG, GEOM)
+    for f, xy in enumerate(drive([-35.0, -1.75], [10.0, 0.0], 10)):
+        tracker.update(frame(f, [xy], ["lidar"]))
+    empty = [tracker.update(frame(f, [], [])) for f in range(10, 10 + int(CONFIG.max_age_s / DT) + 2)]
+    assert len(empty[0]) == 1 and len(empty[-1]) == 0 and len(tracker) == 0
+
+
+def test_ids_persist_through_lidar_camera_lidar():
+    rng = np.random.default_rng(3)
+    path = drive([5.0, -1.75], [8.0, 0.0], 60)  # east, from 5 m to 52 m
+    sources = ["lidar"] * 20 + ["camera"] * 20 + ["lidar"] * 20  # a truck hides it from the LiDAR
+    outs = [track_states([frame(f, [xy], [s], rng) for f, (xy, s) in enumerate(zip(path, sources))], CONFIG, GEOM)][0]
+    assert all(len(o) == 1 for o in outs)
+    assert len({o.track_id[0] for o in outs}) == 1
+    assert [o.track_status[0] for o in outs[20:40]] == ["confirmed"] * 20
+    assert outs[39].sources[0] == "camera" and abs(outs[39].boxes[0, 1] + 1.75) < 1.0  # good across the ray
+    assert abs(outs[-1].speed[0] - 8.0) < 1.0
+
+
+def test_a_vehicle_first_seen_by_camera_far_out_keeps_its_id_when_lidar_takes_over():
+    rng = np.random.default_rng(4)
+    path = drive([-85.0, -1.75], [10.0, 0.0], 70)  # from 85 m west towards the pole
+    sources = ["camera" if np.hypot(*xy) > 40 else "matched" for xy in path]
+    outs = track_states([frame(f, [xy], [s], rng) for f, (xy, s) in enumerate(zip(path, sources))], CONFIG, GEOM)
+    first_lidar = sources.index("matched")
+    assert 20 < first_lidar < 60 and outs[first_lidar - 1].track_status[0] == "confirmed"
+    tid = outs[first_lidar - 1].track_id[0]
+    # lifts 85 m out scatter ~10 m along the ray: the first frames may start a short-lived tentative track
+    assert {o.track_id[0] for o in outs[5:]} == {tid}
+    assert outs[-1].sources[0] == "matched" and abs(outs[-1].speed[0] - 10.0) < 1.0
+
+
+def test_two_crossing_vehicles_keep_their_ids():
+    rng = np.random.default_rng(5)
+    east = drive([-20.0, -1.75], [10.0, 0.0], 40)  # both reach (1.75, -1.75) at t = 2.175 s
+    north = drive([1.75, -23.5], [0.0, 10.0], 40)
+    outs = track_states([frame(f, [a, b], ["matched", "matched"], rng) for f, (a, b) in enumerate(zip(east, north))],
+                        CONFIG, GEOM)
+    # only where the two boxes coincide (within 1.5 m: frames 21-22) may the rows' ids be either way round
+    apart = [f for f in range(40) if np.hypot(*(east[f] - north[f])) > 1.5]
+    assert len(apart) >= 36
+    assert len({(outs[f].track_id[0], outs[f].track_id[1]) for f in apart}) == 1
+    assert outs[0].track_id[0] != outs[0].track_id[1]
+    np.testing.assert_allclose(outs[-1].velocity, [[10.0, 0.0], [0.0, 10.0]], atol=1.5)
+
+
+def test_a_stationary_queued_vehicle_survives_a_long_lidar_gap():
+    rng = np.random.default_rng(6)
+    tracker = Tracker(CONFIG, GEOM)
+    queued = np.array([-25.0, -1.75])
+    outs = [tracker.update(frame(f, [queued], ["lidar"], rng)) for f in range(20)]
+    tid = outs[-1].track_id[0]
+    hidden = [tracker.update(frame(f, [], [])) for f in range(20, 320)]  # 30 s behind the car in front
+    assert all(o.track_status.tolist() == ["coasting"] and o.track_id[0] == tid for o in hidden)
+    assert np.hypot(*(hidden[-1].boxes[0, :2] - queued)) < 0.5 and hidden[-1].speed[0] == 0
+    back = tracker.update(frame(320, [queued + [1.0, 0.0]], ["lidar"], rng))  # crept forward 1 m
+    assert back.track_id[0] == tid and back.track_status[0] == "confirmed"
+
+
+def test_a_spurious_single_detection_never_becomes_confirmed():
+    rng = np.random.default_rng(7)
+    tracker = Tracker(CONFIG, GEOM)
+    car = drive([-30.0, -1.75], [10.0, 0.0], 20)
+    outs = [tracker.update(frame(f, [xy] + ([[10.0, 30.0]] if f == 5 else []), ["lidar"] * (1 + (f == 5)), rng))
+            for f, xy in enumerate(car)]
+    spurious = outs[5].track_id[1]
+    assert outs[5].track_status[1] == "tentative"
+    assert all(spurious not in o.track_id for o in outs[6:])
+    assert len(tracker) == 1
+
+
+def test_a_new_sequence_starts_over_and_ids_stay_unique():
+    tracker = Tracker(CONFIG, GEOM)
+    first = [tracker.update(frame(f, [[-30.0 + f, -1.75]], ["lidar"])) for f in range(5)]
+    again = tracker.update(frame(0, [[-30.0, -1.75]], ["lidar"]))  # time back to 0: the next scenario
+    assert len(again) == 1 and again.track_status[0] == "tentative" and again.track_id[0] != first[-1].track_id[0]
+
+
+def test_tracked_input_rows_that_coast_are_not_taken_as_detections():
+    outs = track_states([frame(f, [[-30.0 + f, -1.75]], ["lidar"]) for f in range(5)] + [frame(5, [], [])], CONFIG, GEOM)
+    again = track_states(outs, dataclasses.replace(CONFIG, n_init=1), GEOM)
+    assert again[-1].track_status.tolist() == ["coasting"]
