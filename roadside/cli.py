@@ -141,6 +141,28 @@ def _fuse(args: argparse.Namespace) -> int:
     return 0
 
 
+def _track(args: argparse.Namespace) -> int:
+    from roadside.config import load_profile
+    from roadside.detections.state import read_states, write_states
+    from roadside.fusion.sensors import SensorGeometry
+    from roadside.kitti.calib import calib_from_rig
+    from roadside.kitti.dataset import KittiDataset
+    from roadside.track.tracker import track_states
+
+    profile = load_profile(args.profile)
+    states = read_states(args.states)
+    if args.data and states:
+        calib = KittiDataset(args.data).calib(states[0].frame_id)
+    else:
+        calib = calib_from_rig(profile.rig)
+    geometry = SensorGeometry.of(calib, profile.rig)
+    tracked = track_states(states, profile.track, geometry)
+    confirmed = {int(i) for s in tracked for i in s.track_id[s.track_status != "tentative"]}
+    print(f"track: {len(tracked)} frames, {len(confirmed)} confirmed tracks")
+    print(f"wrote {write_states(args.out, tracked)}")
+    return 0
+
+
 def _baseline_dir(profile: str):
     from roadside.paths import BUILD_DIR
 
@@ -295,6 +317,17 @@ def build_parser() -> argparse.ArgumentParser:
     fu.add_argument("--no-sweep", action="store_true", help="skip the threshold sweep")
     fu.add_argument("--missing-as-empty", action="store_true", help="a missing prediction file means no detections")
     fu.set_defaults(func=_fuse)
+
+    tk = sub.add_parser(
+        "track", help="track twin states over time: ids, velocities, coasting objects (roadside.track)",
+        description="Read twin-state JSON lines (fuse --states), run the profile's tracker (its track: section) in "
+                    "frame order, and write the states with track_id, velocity, age and track_status. Camera "
+                    "positions come from the profile's rig, or from the calibration of --data's first frame.")
+    tk.add_argument("--states", required=True, help="twin-state JSON lines to read")
+    tk.add_argument("--out", required=True, help="tracked twin-state JSON lines to write")
+    tk.add_argument("--profile", default="cpu", help="profile name (configs/NAME.yaml) or YAML path")
+    tk.add_argument("--data", default=None, help="dataset folder whose calibration to use (default: the rig's)")
+    tk.set_defaults(func=_track)
 
     from roadside.config.detect3d import VARIANTS
 
