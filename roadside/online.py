@@ -10,8 +10,11 @@
   (lidar frame), ``scores`` ``(N,)`` and ``types`` ``(N,)`` (``roadside.detections.boxes3d.Detections3D``, which
   every LiDAR detector returns, PointPillars and the classical baseline, is one).
 
-Each :meth:`OnlineTwin.update` times its stages (``detect2d``, ``detect3d``, ``fusion``, and
-``total``, milliseconds, ``time.perf_counter``); :meth:`OnlineTwin.stage_ms` gives their medians.
+Given a :class:`~roadside.track.tracker.Tracker` (``tracker=``), the loop tracks the fused state
+(ids, velocities and coasting objects across frames, :mod:`roadside.track`) before returning it.
+
+Each :meth:`OnlineTwin.update` times its stages (``detect2d``, ``detect3d``, ``fusion``, ``track``
+(0 without a tracker) and ``total``, milliseconds, ``time.perf_counter``); :meth:`OnlineTwin.stage_ms` gives their medians.
 With ``parallel=True`` the two detectors run side by side in two threads (both release the GIL
 inside their numerical libraries); ``total`` is then the wall time, less than the sum.
 
@@ -34,8 +37,9 @@ from roadside.detections.frames import CameraDetections, FrameDetections, LidarD
 from roadside.detections.state import TwinState
 from roadside.fusion.fuse import fuse_frame
 from roadside.fusion.sensors import SensorGeometry
+from roadside.track.tracker import Tracker
 
-STAGES = ("detect2d", "detect3d", "fusion", "total")
+STAGES = ("detect2d", "detect3d", "fusion", "track", "total")
 
 
 class Detector2D(Protocol):
@@ -96,15 +100,17 @@ class OnlineTwin:
         geometry: the rig's fixed geometry, ``SensorGeometry.of(calib, rig)`` (built once).
         config: the fusion settings.
         parallel: run the two detectors in two threads.
+        tracker: track the fused states across frames (None: the paper's per-frame twin).
     """
 
     def __init__(self, detect_2d: Detector2D, detect_3d: Detector3D, geometry: SensorGeometry,
-                 config: FusionConfig = FusionConfig(), parallel: bool = False):
+                 config: FusionConfig = FusionConfig(), parallel: bool = False, tracker: Tracker | None = None):
         self.detect_2d = detect_2d
         self.detect_3d = detect_3d
         self.geometry = geometry
         self.config = config
         self.parallel = parallel
+        self.tracker = tracker
         self.timings: list[dict[str, float]] = []
         self._pool = ThreadPoolExecutor(max_workers=2) if parallel else None
 
@@ -127,7 +133,7 @@ class OnlineTwin:
 
     def update(self, images: Sequence[np.ndarray], points: np.ndarray, frame_id: str = "",
                time_s: float = math.nan) -> TwinState:
-        """One frame: both detectors, then the fusion. Appends the stage times to :attr:`timings`."""
+        """One frame: both detectors, the fusion, then the tracker if any. Appends the stage times to :attr:`timings`."""
         if len(images) != self.geometry.num_cameras:
             raise ValueError(f"{len(images)} images for a rig of {self.geometry.num_cameras} cameras")
         t0 = time.perf_counter()
@@ -143,7 +149,11 @@ class OnlineTwin:
         t1 = time.perf_counter()
         state = fuse_frame(lidar, cams, self.geometry, self.config, frame_id, time_s)
         t2 = time.perf_counter()
-        self.timings.append({"detect2d": ms2, "detect3d": ms3, "fusion": (t2 - t1) * 1000.0, "total": (t2 - t0) * 1000.0})
+        if self.tracker is not None:
+            state = self.tracker.update(state)
+        t3 = time.perf_counter()
+        self.timings.append({"detect2d": ms2, "detect3d": ms3, "fusion": (t2 - t1) * 1000.0,
+                             "track": (t3 - t2) * 1000.0, "total": (t3 - t0) * 1000.0})
         return state
 
     def stage_ms(self, skip: int = 0) -> dict[str, float]:
