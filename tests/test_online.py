@@ -68,3 +68,16 @@ def test_eq8_adapter_feeds_the_fusion(recorded):
     state = twin.update([None] * 4, np.zeros((0, 4)), ids[0])
     ref = fuse_frame(dets[0].lidar, cams, geom, FusionConfig(), ids[0])
     assert state.counts() == ref.counts()
+
+
+def test_online_loop_tracks_when_given_a_tracker(recorded):
+    from roadside.config.track import TrackConfig
+    from roadside.track.tracker import Tracker
+
+    ds, ids, dets = recorded
+    geom = SensorGeometry.of(ds.calib(ids[0]), RIG)
+    replay = ReplayDetectors(dets)
+    twin = OnlineTwin(replay.detect_2d, replay.detect_3d, geom, FusionConfig(), tracker=Tracker(TrackConfig(), geom))
+    states = [twin.update([None] * 4, np.zeros((0, 4)), f, 0.1 * i) for i, f in enumerate(ids)]
+    assert all(s.tracked for s in states if len(s)) and set(states[0].track_status) <= {"tentative", "confirmed"}
+    assert all(t["track"] >= 0 for t in twin.timings) and "track" in twin.stage_ms()

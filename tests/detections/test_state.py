@@ -73,3 +73,43 @@ def test_state_checks_its_columns():
         TwinState(**{**s.__dict__, "boxes": s.boxes[:, :6]})
     with pytest.raises(ValueError, match="unknown source"):
         TwinState(**{**s.__dict__, "sources": np.array(["matched", "radar", "lidar"])})
+
+
+def tracked_state() -> TwinState:
+    s = sample_state()
+    return TwinState(**{**s.__dict__, "track_id": np.array([4, 7, -1]), "velocity": np.array([[3.0, -1.5], [0.0, 0.0],
+                                                                                              [np.nan, np.nan]]),
+                        "age": np.array([1.2, 0.0, np.nan]), "track_status": np.array(["confirmed", "tentative", ""])})
+
+
+def test_track_columns_default_to_untracked_and_give_speed_and_heading():
+    s = sample_state()
+    assert s.track_id.tolist() == [-1] * 3 and s.track_status.tolist() == [""] * 3 and not s.tracked
+    assert np.isnan(s.velocity).all() and np.isnan(s.age).all() and np.isnan(s.speed).all()
+    t = tracked_state()
+    assert t.tracked and t.select(np.array([True, False, True])).track_id.tolist() == [4, -1]
+    np.testing.assert_allclose(t.speed[:2], [np.hypot(3.0, 1.5), 0.0])
+    np.testing.assert_allclose(t.heading[0], np.arctan2(-1.5, 3.0))
+    with pytest.raises(ValueError, match="unknown status"):
+        TwinState(**{**t.__dict__, "track_status": np.array(["confirmed", "lost", ""])})
+    with pytest.raises(ValueError, match="velocity"):
+        TwinState(**{**t.__dict__, "velocity": np.zeros((3, 3))})
+
+
+def test_track_columns_round_trip_and_old_lines_read_as_untracked(tmp_path):
+    t = tracked_state()
+    back = read_states(write_states(tmp_path / "tracked.jsonl", [t]))[0]
+    np.testing.assert_array_equal(back.track_id, t.track_id)
+    np.testing.assert_allclose(back.velocity, t.velocity)  # NaN == NaN here
+    np.testing.assert_allclose(back.age, t.age)
+    np.testing.assert_array_equal(back.track_status, t.track_status)
+    objects = json.loads(format_state(t))["objects"]
+    assert objects[0]["track_id"] == 4 and objects[0]["velocity"] == [3.0, -1.5] and objects[0]["age"] == 1.2
+    assert "track_id" not in objects[2]  # untracked objects write as before the tracker
+    old = json.loads(format_state(sample_state()))
+    assert all("track_status" not in o for o in old["objects"])
+    untracked = parse_state(json.dumps(old))
+    assert untracked.track_id.tolist() == [-1] * 3 and untracked.track_status.tolist() == [""] * 3
+    objects[1]["track_status"] = "lost"
+    with pytest.raises(TwinStateError, match="'track_status' must be one of"):
+        parse_state(json.dumps({"frame_id": "1", "objects": objects}))
