@@ -14,3 +14,4 @@ detect2d:
     lr0: 0.01
     mosaic: 1.0
 # fusion: the defaults (thresholds 0.5 for unmatched detections; the paper states none).
+# track: the defaults (the paper's twin has no tracker; roadside.config.track explains each value).
