@@ -31,13 +31,16 @@ def camera_run(profile: Profile, data_root: str | Path):
     return train(profile.detect2d, data_root, profile_run_dir(profile.detect2d, data_root))
 
 
-def camera_predictions(profile: Profile, data_root: str | Path, split: str = "test", progress: bool = True) -> Path:
-    """Folder with ``label_K/ID.txt`` for every frame of ``split``: the camera detector's predictions."""
+def camera_predictions(profile: Profile, data_root: str | Path, split: str = "test", progress: bool = True,
+                       on: str | Path | None = None) -> Path:
+    """Folder with ``label_K/ID.txt`` for every frame of ``split``: the predictions of the camera
+    detector trained on ``data_root``, on the split of ``on`` (default ``data_root``; e.g. a sequence set)."""
 
     run = camera_run(profile, data_root)
     infer = profile.detect2d.infer
-    out = prediction_dir(run.run_dir, run.weights, infer, split)
-    return predict_split(run.weights, data_root, split, out, infer, cameras=profile.detect2d.cameras, progress=progress)
+    target = on if on is not None else data_root
+    out = prediction_dir(run.run_dir, run.weights, infer, split, data_root=target)
+    return predict_split(run.weights, target, split, out, infer, cameras=profile.detect2d.cameras, progress=progress)
 
 
 def lidar_run(profile: Profile, data_root: str | Path, variant: str = FUSION_LIDAR_VARIANT, progress: bool = True):
@@ -47,10 +50,12 @@ def lidar_run(profile: Profile, data_root: str | Path, variant: str = FUSION_LID
 
 
 def lidar_predictions(profile: Profile, data_root: str | Path, split: str = "test", variant: str = FUSION_LIDAR_VARIANT,
-                      progress: bool = True) -> Path:
-    """Folder with ``label_velo/ID.txt`` for every frame of ``split``: PointPillars' predictions."""
+                      progress: bool = True, on: str | Path | None = None) -> Path:
+    """Folder with ``label_velo/ID.txt`` for every frame of ``split``: the predictions of the PointPillars
+    trained on ``data_root``, on the split of ``on`` (default ``data_root``; e.g. a sequence set)."""
 
     run = lidar_run(profile, data_root, variant, progress)
-    out = pillars_prediction_dir(run.model_path, profile.detect3d.infer, split)
+    target = on if on is not None else data_root
+    out = pillars_prediction_dir(run.model_path, profile.detect3d.infer, split, data_root=target)
     detector = PillarsDetector.from_checkpoint(run.model_path, profile.detect3d.infer)
-    return cached_predictions(detector, data_root, split, out, progress=progress)
+    return cached_predictions(detector, target, split, out, progress=progress)

@@ -96,3 +96,12 @@ def dataset_record_fingerprint(profile: Profile) -> str:
 
     return fingerprint({"version": DATASET_VERSION, "rig": profile.rig, "traffic": profile.traffic,
                         "dataset": profile.dataset, "labels": profile.labels})
+
+
+def data_fingerprint(data_root: str | Path) -> str:
+    """A short hash of a dataset folder's ``manifest.json`` (what identifies the recorded data: every
+    file's sha256 is in it), for the keys of runs and prediction caches made from that data."""
+    path = Path(data_root) / "manifest.json"
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no dataset manifest (is {data_root} a dataset folder?)")
+    return file_sha256(path, 16)

@@ -59,7 +59,7 @@ def evaluate_run(result: TrainResult, cfg: Detect2DConfig, dataset_root: str | P
                  config: EvalConfig = EvalConfig(), progress: bool = True) -> tuple[Path, Evaluation]:
     """Predict ``split`` with the run's best weights (cached, :func:`~roadside.detect2d.report.prediction_dir`)
     and score it over the configuration's cameras; returns the prediction folder and the evaluation."""
-    pred = prediction_dir(result.run_dir, result.weights, cfg.infer, split)
+    pred = prediction_dir(result.run_dir, result.weights, cfg.infer, split, data_root=dataset_root)
     predict_split(result.weights, dataset_root, split, pred, cfg.infer, cfg.cameras, progress=progress)
     return pred, evaluate_cameras(dataset_root, pred, split, cfg.cameras, config)
 

@@ -23,6 +23,7 @@ import numpy as np
 from roadside.config import fingerprint
 from roadside.config.detect2d import Detect2DConfig, Infer2DConfig
 from roadside.config.evaluate import EvalConfig
+from roadside.dataset.manifest import data_fingerprint
 from roadside.detect2d.model import load_weights
 from roadside.detect2d.predict import Detector, predict_dataset
 from roadside.detect2d.runtime import resolve_precision
@@ -56,10 +57,14 @@ def weights_digest(path: str | Path) -> str:
     return file_sha256(path, 12)
 
 
-def prediction_dir(run_dir: str | Path, weights: str | Path, infer: Infer2DConfig, split: str) -> Path:
-    """``RUN/pred/<split>-<digest of the weights and the inference settings>``."""
-
-    key = fingerprint({"weights": weights_digest(weights), "infer": infer})
+def prediction_dir(run_dir: str | Path, weights: str | Path, infer: Infer2DConfig, split: str,
+                   data_root: str | Path | None = None) -> Path:
+    """``RUN/pred/<split>-<digest of the weights, the inference settings and the predicted dataset>``
+    (``data_root``'s manifest: a detector predicts more than the dataset it was trained on)."""
+    parts = {"weights": weights_digest(weights), "infer": infer}
+    if data_root is not None:
+        parts["data"] = data_fingerprint(data_root)
+    key = fingerprint(parts)
     return Path(run_dir) / "pred" / f"{split}-{key}"
 
 

@@ -18,6 +18,7 @@ from tqdm.auto import tqdm
 
 from roadside.config.detect3d import Infer3DConfig, PillarsVariant, variant_from_dict
 from roadside.config.schema import fingerprint
+from roadside.dataset.manifest import data_fingerprint
 from roadside.detect3d.pointpillars.anchors import AnchorSet, anchor_grid
 from roadside.detect3d.pointpillars.coder import apply_direction, decode_boxes
 from roadside.detect3d.pointpillars.model import PointPillars, prepare_for_inference
@@ -160,9 +161,13 @@ def cached_predictions(detect: Callable[[np.ndarray], Detections3D], data_root: 
     return Path(cache_dir)
 
 
-def pillars_prediction_dir(model_path: str | Path, infer, split: str) -> Path:
+def pillars_prediction_dir(model_path: str | Path, infer, split: str, data_root: str | Path | None = None) -> Path:
     """``RUN/pred/<split>-<key>``: the cache of a PointPillars model's predictions, keyed by the
-    model file's bytes and the inference settings (``pillars.infer``)."""
+    model file's bytes, the inference settings (``detect3d.infer``) and the predicted dataset
+    (``data_root``'s manifest: a model predicts more than the dataset it was trained on)."""
     model_path = Path(model_path)
-    key = fingerprint({"model": file_digest(model_path), "infer": infer})
+    parts = {"model": file_digest(model_path), "infer": infer}
+    if data_root is not None:
+        parts["data"] = data_fingerprint(data_root)
+    key = fingerprint(parts)
     return model_path.parent / "pred" / f"{split}-{key}"

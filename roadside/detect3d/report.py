@@ -123,7 +123,7 @@ def pillars_results(profile: Profile, variant_name: str, data_root: str | Path, 
     detector = PillarsDetector.from_checkpoint(model_path, infer)
     xy = xy_range_of(detector.variant.point_cloud_range)
     with torch_threads(threads):
-        pred = cached_predictions(detector, data_root, split, pillars_prediction_dir(model_path, infer, split),
+        pred = cached_predictions(detector, data_root, split, pillars_prediction_dir(model_path, infer, split, data_root),
                                   progress)
     inside = score_predictions(data_root, pred, split, profile.evaluate, xy)
     whole = score_predictions(data_root, pred, split, profile.evaluate, None)

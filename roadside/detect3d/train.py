@@ -43,6 +43,7 @@ from tqdm.auto import tqdm
 from roadside.atomic import write_text_atomic, write_with
 from roadside.config import Profile, fingerprint, to_dict
 from roadside.config.detect3d import PillarsVariant
+from roadside.dataset.manifest import data_fingerprint
 from roadside.detect3d.pointpillars.anchors import (
     AnchorSet,
     anchor_grid,
@@ -57,7 +58,6 @@ from roadside.detect3d.pointpillars.data import (
 from roadside.detect3d.pointpillars.loss import pointpillars_loss
 from roadside.detect3d.pointpillars.model import PointPillars
 from roadside.detect3d.speed import torch_threads
-from roadside.digest import file_sha256
 from roadside.kitti.dataset import KittiDataset
 from roadside.paths import BUILD_DIR
 
@@ -157,14 +157,6 @@ def _epoch_batches(num_frames: int, batch_size: int, seed: int, epoch: int) -> l
 
 def _loader(frames, batches, budget):
     return torch.utils.data.DataLoader(frames, batch_sampler=batches, collate_fn=collate, num_workers=budget.num_workers)
-
-
-def data_fingerprint(data_root: str | Path) -> str:
-    """A short hash of a dataset folder's ``manifest.json`` (what identifies the simulated data)."""
-    path = Path(data_root) / "manifest.json"
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: no dataset manifest (is {data_root} a dataset folder?)")
-    return file_sha256(path, 16)
 
 
 def run_key(profile: Profile, variant_name: str, data_root: str | Path) -> dict:

@@ -114,3 +114,9 @@ def test_prediction_folder_follows_weights_and_settings(tmp_path):
     assert prediction_dir(tmp_path, w, Infer2DConfig(imgsz=320), "test") != a
     w.write_bytes(b"two")
     assert prediction_dir(tmp_path, w, Infer2DConfig(), "test") != a
+    b = prediction_dir(tmp_path, w, Infer2DConfig(), "test")
+    for name in ("d1", "d2"):  # the same weights on two datasets: two caches
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "manifest.json").write_text(name)
+    on1 = prediction_dir(tmp_path, w, Infer2DConfig(), "test", data_root=tmp_path / "d1")
+    assert on1 != b and on1 != prediction_dir(tmp_path, w, Infer2DConfig(), "test", data_root=tmp_path / "d2")

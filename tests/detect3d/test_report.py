@@ -88,7 +88,7 @@ def test_pillars_results_entry_and_its_prediction_cache(kitti, trained, monkeypa
     assert entry["fps_cpu"] > 0 and set(entry["speed"]["stages_ms"]) == {"pillars", "network", "postprocess"}
     # the small test variant covers 25.6 m: vehicles out to 40 m count over 100 m, not in coverage
     assert entry["num_gt"]["overall"] < entry["whole_100m"]["num_gt"]["overall"]
-    cache = pillars_prediction_dir(run.model_path, profile.detect3d.infer, "test")
+    cache = pillars_prediction_dir(run.model_path, profile.detect3d.infer, "test", kitti)
     assert sorted(p.stem for p in (cache / "label_velo").glob("*.txt")) == KittiDataset(kitti).frame_ids("test")
     # a second call scores the cached files: the network does not run on the split again
     import roadside.detect3d.predict as r3d
@@ -101,7 +101,8 @@ def test_pillars_results_entry_and_its_prediction_cache(kitti, trained, monkeypa
     assert calls == [] and again["ap3d_r40_iou07"] == entry["ap3d_r40_iou07"]
     assert again["epochs"] == 1  # from the checkpoint's record without a TrainResult
     other = dataclasses.replace(profile.detect3d.infer, score_threshold=0.3)
-    assert pillars_prediction_dir(run.model_path, other, "test") != cache
+    assert pillars_prediction_dir(run.model_path, other, "test", kitti) != cache
+    assert pillars_prediction_dir(run.model_path, profile.detect3d.infer, "test") != cache  # the data is in the key
 
 
 def test_baseline_results_and_the_metrics_files(kitti, tmp_path):
