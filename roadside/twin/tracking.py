@@ -1,0 +1,176 @@
+"""The twin in time, measured like a tracking benchmark: three systems, one tracker, TrackEval's metrics.
+
+The systems are those of :mod:`roadside.twin.gain` (``lidar``, ``camera`` lifted, ``fused``), each at
+its own operating point (chosen on the val split, :mod:`roadside.twin.select`), and each tracked by
+the same :class:`roadside.track.tracker.Tracker` (the ``track:`` section), one new tracker per
+sequence. A sequence is one scenario of a sequence set (:mod:`roadside.dataset.sequences`): its
+frames in time order at the set's rate.
+
+The twin is what the tracker holds: its ``confirmed`` and ``coasting`` tracks (a ``tentative`` one
+is not yet believed). They are scored against SUMO's vehicle ids in bird's-eye view by
+:func:`roadside.evaluate.tracking.evaluate_tracking` (HOTA, CLEAR, Identity; similarity
+``max(0, 1 - d / 2 m)``), overall and by distance band, under the fusion gain's counting rule: an
+object no sensor saw is ignored. ``twin_f1`` is the per-frame F1 of those tracks (centre within
+2 m), beside ``detection_f1``, the same F1 of the system's untracked detections, so what tracking
+adds is read off one line. Unmatched outputs beyond the last distance band are not scored (the
+gain's rule). ``ms_per_frame`` is the tracker's median time per frame.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from roadside.config import Profile, RigConfig, to_dict
+from roadside.config.fusion import FusionConfig
+from roadside.config.track import TrackConfig
+from roadside.detections.frames import FrameDetections
+from roadside.detections.state import TwinState
+from roadside.evaluate.tracking import FrameF1, TrackFrame, TrackingResult, evaluate_tracking, frame_f1
+from roadside.fusion.sensors import SensorGeometry
+from roadside.jsonio import json_ready, write_json
+from roadside.kitti.calib import Calib
+from roadside.track.tracker import Tracker
+from roadside.twin.gain import SYSTEMS, fuse_system, load_split, operating_point
+from roadside.twin.truth import FrameTruth
+
+#: Track statuses that make up the twin (a tentative track is not yet believed).
+TWIN_STATUSES = ("confirmed", "coasting")
+#: The keys of each system in ``tracking.json`` (and of each of its bands).
+METRIC_KEYS = ("hota", "deta", "assa", "mota", "motp", "idf1", "id_switches", "fragmentations")
+
+
+def sequences_of(truths: Sequence[FrameTruth]) -> list[list[int]]:
+    """Frame indices grouped by scenario (one sequence each), each in time order, scenarios in first-seen order.
+
+    >>> t = [FrameTruth("0", np.zeros((0, 7)), *[np.zeros(0)] * 2, np.zeros((0, 0)), np.zeros((0, 0, 4)),
+    ...      np.zeros((0, 0)), np.zeros(0), s, sc) for s, sc in ((0.2, 1), (0.1, 1), (0.0, 2))]
+    >>> sequences_of(t)
+    [[1, 0], [2]]
+    """
+    groups: dict[int, list[int]] = {}
+    for i, t in enumerate(truths):
+        groups.setdefault(int(t.scenario), []).append(i)
+    return [sorted(ix, key=lambda i: truths[i].time_s) for ix in groups.values()]
+
+
+def twin_frame(state: TwinState, truth: FrameTruth, pole_xy, tracked: bool = True) -> TrackFrame:
+    """The scored objects of one frame: the twin's tracks (or, untracked, every detection with id -1...)."""
+    if tracked:
+        keep = np.isin(state.track_status, TWIN_STATUSES)
+        ids = state.track_id[keep]
+    else:
+        keep = np.ones(len(state), dtype=bool)
+        ids = np.arange(len(state))
+    gt_xy = np.asarray(truth.boxes, dtype=np.float64).reshape(-1, 7)[:, :2]
+    return TrackFrame.with_pole(truth.track_id, gt_xy, ids, state.boxes[keep, :2], pole_xy, ~truth.counted)
+
+
+@dataclass(frozen=True)
+class TrackingReport:
+    """Everything :func:`measure_tracking` found, per system.
+
+    Attributes:
+        results: ``system -> TrackingResult`` (TrackEval; ``by_band`` inside).
+        twin_f1: ``system -> FrameF1`` of the twin's tracks; detection_f1: the same of the untracked states.
+        ms_per_frame: ``system -> median`` milliseconds of one tracker update.
+        configs: each system's fusion settings; track: the tracker's.
+        states: ``system -> per sequence the tracked states``.
+    """
+
+    results: dict[str, TrackingResult]
+    twin_f1: dict[str, FrameF1]
+    detection_f1: dict[str, FrameF1]
+    ms_per_frame: dict[str, float]
+    configs: dict[str, FusionConfig]
+    track: TrackConfig
+    num_sequences: int
+    num_frames: int
+    source: dict = field(default_factory=dict)
+    states: dict = field(default_factory=dict, repr=False)
+
+    def summary_rows(self) -> list[dict]:
+        """One row per system: the headline metrics (percent), twin and detection F1, ms per frame."""
+        return [{"system": s, **{k: getattr(self.results[s], k) for k in METRIC_KEYS},
+                 "twin_f1": self.twin_f1[s].f1, "detection_f1": self.detection_f1[s].f1,
+                 "ms_per_frame": self.ms_per_frame[s]} for s in SYSTEMS]
+
+    def band_rows(self) -> list[dict]:
+        """One row per system and distance band with the headline metrics."""
+        return [{"system": s, "band": b, **{k: getattr(r, k) for k in METRIC_KEYS}, "num_gt_ids": r.num_gt_ids}
+                for s in SYSTEMS for b, r in self.results[s].by_band.items()]
+
+    def to_dict(self) -> dict:
+        """``results/metrics/tracking.json``: per system the issue's keys, ``by_band``, ``twin_f1``, ``ms_per_frame``."""
+        out = {**self.source, "num_sequences": self.num_sequences, "num_frames": self.num_frames,
+               "twin": f"the tracker's {' and '.join(TWIN_STATUSES)} tracks",
+               "operating_points": {s: operating_point(c) for s, c in self.configs.items()},
+               "track_config": to_dict(self.track)}
+        for s in SYSTEMS:
+            r = self.results[s]
+            out[s] = {**{k: getattr(r, k) for k in METRIC_KEYS},
+                      "by_band": {b: {k: getattr(rb, k) for k in METRIC_KEYS} for b, rb in r.by_band.items()},
+                      "twin_f1": self.twin_f1[s].f1, "detection_f1": self.detection_f1[s].f1,
+                      "ms_per_frame": self.ms_per_frame[s], "trackeval": r.to_dict(),
+                      "twin_counts": self.twin_f1[s].to_dict()}
+        return json_ready(out)
+
+
+def measure_tracking(truths: Sequence[FrameTruth], detections: Sequence[FrameDetections], calibs: Sequence[Calib],
+                     rig: RigConfig, configs: Mapping[str, FusionConfig], track: TrackConfig = TrackConfig(),
+                     band_edges: Sequence[tuple[float, float]] = ((0.0, 30.0), (30.0, 50.0), (50.0, 100.0)),
+                     progress: bool = False) -> TrackingReport:
+    """Fuse each system's frames at its operating point, track each sequence, and score the twin."""
+    if not (len(truths) == len(detections) == len(calibs)):
+        raise ValueError(f"{len(truths)} frames of ground truth, {len(detections)} of detections, {len(calibs)} calibrations")
+    seqs = sequences_of(truths)
+    limit = max(hi for _, hi in band_edges)
+    results, twin, det_f1, ms, kept = {}, {}, {}, {}, {}
+    for system in SYSTEMS:
+        per_seq, untracked, times, tracked_states = [], [], [], []
+        for ix in tqdm(seqs, desc=f"track {system}", disable=not progress):
+            geometry = SensorGeometry.of(calibs[ix[0]], rig)
+            tracker = Tracker(track, geometry)
+            frames, raw, states = [], [], []
+            for i in ix:
+                t = truths[i]
+                state = fuse_system(system, detections[i], geometry, configs[system], t.frame_id, t.time_s)
+                t0 = time.perf_counter()
+                out = tracker.update(state)
+                times.append(1e3 * (time.perf_counter() - t0))
+                frames.append(twin_frame(out, t, rig.pole_xy_m))
+                raw.append(twin_frame(state, t, rig.pole_xy_m, tracked=False))
+                states.append(out)
+            per_seq.append(frames)
+            untracked.extend(raw)
+            tracked_states.append(states)
+        flat = [f for s in per_seq for f in s]
+        results[system] = evaluate_tracking(per_seq, bands=band_edges)
+        twin[system] = frame_f1(flat, max_distance_m=limit)
+        det_f1[system] = frame_f1(untracked, max_distance_m=limit)
+        ms[system] = float(np.median(times)) if times else float("nan")
+        kept[system] = tracked_states
+    return TrackingReport(results=results, twin_f1=twin, detection_f1=det_f1, ms_per_frame=ms, configs=dict(configs),
+                          track=track, num_sequences=len(seqs), num_frames=len(truths), states=kept)
+
+
+def measure_tracking_dataset(data_root: str | Path, pred_root: str | Path, split: str, profile: Profile,
+                             configs: Mapping[str, FusionConfig], lidar_root: str | Path | None = None,
+                             missing: str = "error", progress: bool = False) -> TrackingReport:
+    """:func:`measure_tracking` over a split of a sequence set and its prediction folder(s)."""
+    truths, dets, calibs = load_split(data_root, pred_root, split, profile, lidar_root, missing)
+    report = measure_tracking(truths, dets, calibs, profile.rig, configs, profile.track,
+                              profile.evaluate.distance_bands_m, progress=progress)
+    source = {"data": str(data_root), "pred": str(pred_root), "lidar_pred": str(lidar_root or pred_root),
+              "split": split, "profile": profile.name}
+    return TrackingReport(**{**{k: getattr(report, k) for k in report.__dataclass_fields__}, "source": source})
+
+
+def write_tracking(report: TrackingReport, path: str | Path) -> Path:
+    """Write :meth:`TrackingReport.to_dict` as ``tracking.json``, atomically."""
+    return write_json(path, report.to_dict())
