@@ -40,3 +40,9 @@ detect3d:
     batch_size: 2
     max_train_frames: 8
     threads: 1            # two threads beside another job wait on each other (11 s a step instead of 0.7)
+# Sequences (python -m roadside simulate-sequences): one val and one test scenario, 2 s at 10 Hz each.
+sequences:
+  val_sequences: 1
+  test_sequences: 1
+  duration_s: 2.0
+  warmup_s: 40

@@ -11,6 +11,7 @@ that every layer can take its own section without importing the layer that uses 
 * :mod:`~roadside.config.detect3d`  ``detect3d:`` PointPillars variants and budgets: ``Train3DConfig``, ``Infer3DConfig``
 * :mod:`~roadside.config.evaluate`  ``evaluate:`` the KITTI / COCO protocol settings
 * :mod:`~roadside.config.fusion`    ``fusion:`` late-fusion thresholds and the gain study
+* :mod:`~roadside.config.sequences` ``sequences:`` continuous recordings of unseen scenarios (val, test)
 * :mod:`~roadside.config.profile`   ``Profile`` (all sections) and ``load_profile``
 
 The names used everywhere are importable from the package itself::
@@ -25,8 +26,10 @@ from roadside.config.data import DatasetConfig, LabelConfig, TrafficConfig, Vehi
 from roadside.config.profile import Profile, load_profile, profile_path
 from roadside.config.rig import CameraConfig, LidarConfig, RigConfig
 from roadside.config.schema import fingerprint, from_dict, to_dict
+from roadside.config.sequences import SequenceConfig
 
 __all__ = [
     "CameraConfig", "ConfigError", "DatasetConfig", "LabelConfig", "LidarConfig", "Profile", "RigConfig",
-    "TrafficConfig", "VehicleMix", "fingerprint", "from_dict", "load_profile", "profile_path", "to_dict",
+    "SequenceConfig", "TrafficConfig", "VehicleMix", "fingerprint", "from_dict", "load_profile", "profile_path",
+    "to_dict",
 ]

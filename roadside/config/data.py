@@ -6,6 +6,10 @@ from dataclasses import dataclass, field
 
 from roadside.config.check import check as _check
 
+#: Most scenarios a frame dataset may have (``DatasetConfig.num_scenarios``); the sequences
+#: (:mod:`roadside.config.sequences`) take scenario indices from here on.
+MAX_SCENARIOS = 10_000
+
 
 @dataclass(frozen=True)
 class TrafficConfig:
@@ -85,8 +89,8 @@ class DatasetConfig:
     def __post_init__(self) -> None:
         _check(1 <= self.frames <= 10_000_000, "frames", f"must be in [1, 10000000], got {self.frames}")
         _check(self.seed >= 0, "seed", f"must be >= 0, got {self.seed}")
-        _check(1 <= self.num_scenarios <= 10_000, "num_scenarios",
-               f"must be in [1, 10000], got {self.num_scenarios}")
+        _check(1 <= self.num_scenarios <= MAX_SCENARIOS, "num_scenarios",
+               f"must be in [1, {MAX_SCENARIOS}], got {self.num_scenarios}")
         _check(self.val_scenarios >= 0 and self.test_scenarios >= 0, "val_scenarios/test_scenarios",
                "must be >= 0")
         _check(self.val_scenarios + self.test_scenarios < self.num_scenarios, "num_scenarios",

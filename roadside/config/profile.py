@@ -24,6 +24,7 @@ from roadside.config.evaluate import EvalConfig
 from roadside.config.fusion import FusionConfig
 from roadside.config.rig import RigConfig
 from roadside.config.schema import from_dict
+from roadside.config.sequences import SequenceConfig
 from roadside.paths import CONFIGS_DIR
 
 
@@ -40,6 +41,13 @@ class Profile:
     detect2d: Detect2DConfig = field(default_factory=Detect2DConfig)
     fusion: FusionConfig = field(default_factory=FusionConfig)
     detect3d: Detect3DConfig = field(default_factory=Detect3DConfig)
+    sequences: SequenceConfig = field(default_factory=SequenceConfig)
+
+    def __post_init__(self) -> None:
+        try:  # the sequences' rate must be a whole number of SUMO steps
+            self.sequences.every_steps(self.traffic.step_length_s)
+        except ConfigError as err:
+            raise ConfigError(f"sequences.{err}") from None
 
 
 

@@ -29,7 +29,13 @@ DATA_SECTIONS = ("rig", "traffic", "dataset", "labels")
 
 
 def run_record(profile: Profile, seed: int, frames: int) -> dict:
-    return {"dataset_version": DATASET_VERSION, "profile": to_dict(profile), "seed": seed, "frames": frames}
+    """What a frame dataset is: version, profile, seed, frames (stored as ``.run.json`` and in the manifest).
+
+    The profile's ``sequences`` section is left out: the frame dataset does not depend on it, and its
+    ``.run.json`` and manifest keep the bytes they had before sequences existed.
+    """
+    profile_dict = {k: v for k, v in to_dict(profile).items() if k != "sequences"}
+    return {"dataset_version": DATASET_VERSION, "profile": profile_dict, "seed": seed, "frames": frames}
 
 
 def same_data(stored: dict, record: dict) -> bool:
