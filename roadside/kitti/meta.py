@@ -27,7 +27,10 @@ class FrameMeta:
     Attributes:
         frame_id: e.g. ``"000123"``.
         scenario: index of the scenario (one SUMO run) the frame comes from.
-        time_s: simulated time of the frame, seconds.
+        time_s: simulated time of the frame, seconds: libsumo's clock after the step that produced the
+            state (``n * step`` after ``n`` steps). SUMO's own outputs (``--fcd-output``, queue, E2) label
+            the same state one step earlier, ``time_s - step``
+            (``roadside.sim.traffic.sumo_output_time``).
         track_id: ``(N,)`` str, SUMO vehicle id of each ``label_velo`` row.
         vtype: ``(N,)`` str, SUMO vehicle type id.
         num_lidar_points: ``(N,)`` int, LiDAR returns on the object in this sweep.

@@ -19,6 +19,7 @@ import numpy as np
 from roadside.atomic import write_text_atomic
 from roadside.config import DatasetConfig, TrafficConfig
 from roadside.sim.network import JUNCTION_ID, incoming_edge, outgoing_edge
+from roadside.sim.outputs import SumoOutputs, e2_detectors_xml, output_options
 from roadside.sim.state import VEHICLE_CLASSES
 
 #: Dimension ranges (metres, uniform) per vehicle class: (length, width, height).
@@ -180,12 +181,23 @@ def tls_xml(net_file: Path, scenario: Scenario) -> str:
     return ET.tostring(root, encoding="unicode") + "\n"
 
 
-def sumocfg_xml(net: Path, routes: Path, tls: Path, step_length_s: float, seed: int) -> str:
-    """A ``.sumocfg`` that opens the network, routes and signal program in sumo or sumo-gui."""
+def sumocfg_xml(net: Path, routes: Path, tls: Path, step_length_s: float, seed: int,
+                outputs: SumoOutputs | None = None, e2: Path | None = None) -> str:
+    """A ``.sumocfg`` that opens the network, routes and signal program in sumo or sumo-gui.
+
+    With ``outputs`` (sequences only) it also makes SUMO write its measurements (:mod:`roadside.sim.outputs`)
+    and loads the E2 detectors ``e2``; without, the text is what frame datasets always had.
+    """
+    additional = tls.name if e2 is None else f"{tls.name},{e2.name}"
+    output = ""
+    if outputs is not None:
+        output = "  <output>\n" + "".join(f"    <{k} value={quoteattr(v)}/>\n" for k, v in output_options(outputs)) + \
+            "  </output>\n"
     return (
         "<configuration>\n"
         f"  <input>\n    <net-file value={quoteattr(net.name)}/>\n    <route-files value={quoteattr(routes.name)}/>\n"
-        f"    <additional-files value={quoteattr(tls.name)}/>\n  </input>\n"
+        f"    <additional-files value={quoteattr(additional)}/>\n  </input>\n"
+        f"{output}"
         f'  <time>\n    <step-length value="{step_length_s}"/>\n  </time>\n'
         f'  <random_number>\n    <seed value="{seed}"/>\n  </random_number>\n'
         '  <processing>\n    <time-to-teleport value="-1"/>\n  </processing>\n'
@@ -201,12 +213,23 @@ class ScenarioFiles:
     sumocfg: Path
 
 
-def write_scenario(net_file: Path, scenario: Scenario, traffic: TrafficConfig, end_s: float) -> ScenarioFiles:
-    """Write the scenario's routes, signal program and sumocfg next to the network."""
+def write_scenario(net_file: Path, scenario: Scenario, traffic: TrafficConfig, end_s: float,
+                   outputs: SumoOutputs | None = None) -> ScenarioFiles:
+    """Write the scenario's routes, signal program and sumocfg next to the network.
+
+    ``outputs`` (sequences only): SUMO also writes its own measurements there (fcd, queues, trip infos
+    and E2 detectors on every approach, ``scenario_III.e2.xml``); see :mod:`roadside.sim.outputs`.
+    """
     folder = net_file.parent
     files = ScenarioFiles(folder / f"{scenario.name}.rou.xml", folder / f"{scenario.name}.tls.xml",
                           folder / f"{scenario.name}.sumocfg")
     write_text_atomic(files.routes, routes_xml(scenario, end_s))
     write_text_atomic(files.tls, tls_xml(net_file, scenario))
-    write_text_atomic(files.sumocfg, sumocfg_xml(net_file, files.routes, files.tls, traffic.step_length_s, scenario.seed))
+    e2 = None
+    if outputs is not None:
+        e2 = folder / f"{scenario.name}.e2.xml"
+        write_text_atomic(e2, e2_detectors_xml(net_file, outputs))
+        (folder / outputs.folder).mkdir(parents=True, exist_ok=True)
+    write_text_atomic(files.sumocfg, sumocfg_xml(net_file, files.routes, files.tls, traffic.step_length_s,
+                                                 scenario.seed, outputs, e2))
     return files

@@ -48,6 +48,18 @@ def sumo_pose_to_box(front_xy: np.ndarray, angle_deg: np.ndarray, length_m: np.n
     return centre, yaw
 
 
+def sumo_output_time(time_s: float, step_length_s: float) -> float:
+    """The time SUMO's own outputs (fcd, queue, E2, ...) give the state that :attr:`TrafficSimulation.time_s` reads.
+
+    After ``n`` steps libsumo's clock reads ``n * step`` (``time_s``, what a frame's meta holds), while
+    SUMO's outputs label that same state with the time at the start of the step, ``(n - 1) * step``.
+
+    >>> sumo_output_time(40.05, 0.05)
+    40.0
+    """
+    return round(time_s - step_length_s, 9)
+
+
 def vehicle_color(track_id: str, scenario_seed: int) -> np.ndarray:
     """Deterministic body colour ``(3,)`` of a vehicle, from its id and the scenario seed."""
     return PALETTE[zlib.crc32(f"{scenario_seed}:{track_id}".encode()) % len(PALETTE)]
@@ -60,8 +72,10 @@ class TrafficSimulation:
     >>> #     sim.advance(20 * 60); states = sim.vehicles()
     """
 
-    def __init__(self, sumocfg: str | Path, scenario: Scenario, step_length_s: float):
+    def __init__(self, sumocfg: str | Path, scenario: Scenario, step_length_s: float, options: tuple[str, ...] = ()):
+        """``options``: more command-line options for SUMO (e.g. ``--output-prefix``), after the sumocfg's."""
         self.sumocfg = Path(sumocfg)
+        self.options = tuple(options)
         self.scenario = scenario
         self.step_length_s = step_length_s
         self._dims = {vt.id: (vt.length_m, vt.width_m, vt.height_m) for vt in scenario.vtypes}
@@ -76,7 +90,7 @@ class TrafficSimulation:
             raise FileNotFoundError(f"{self.sumocfg}: SUMO configuration does not exist")
         libsumo.start([str(sumo_binary("sumo")), "-c", str(self.sumocfg), "--step-length", str(self.step_length_s),
                        "--seed", str(self.scenario.seed), "--no-step-log", "true", "--no-warnings", "true",
-                       "--duration-log.disable", "true"])
+                       "--duration-log.disable", "true", *self.options])
         self._sumo = libsumo
         self._open = True
         return self
@@ -91,6 +105,10 @@ class TrafficSimulation:
 
     @property
     def time_s(self) -> float:
+        """Simulated time now: ``n * step_length_s`` after ``n`` steps (what a frame's ``meta.time_s`` holds).
+
+        SUMO's own outputs label the same state one step earlier: :func:`sumo_output_time`.
+        """
         return float(self._sumo.simulation.getTime())
 
     def advance(self, steps: int) -> None:
