@@ -39,9 +39,9 @@ def run_record(profile: Profile, seed: int, frames: int) -> dict:
 
 
 def same_data(stored: dict, record: dict) -> bool:
-    """Whether two run records describe the same data: version, seed, frames and the profile's
-    :data:`DATA_SECTIONS` agree (a change of the detector, evaluation or fusion sections of a profile
-    must not re-simulate, nor make the folder look like another dataset).
+    """Whether two run records describe the same data: version, seed, frames, ``sequences`` (only sequence sets
+    have it) and the profile's :data:`DATA_SECTIONS` agree (a change of the detector, evaluation or fusion
+    sections of a profile must not re-simulate, nor make the folder look like another dataset).
 
     >>> a = {"dataset_version": 2, "seed": 0, "frames": 4, "profile": {"rig": 1, "traffic": 2, "dataset": 3,
     ...      "labels": 4, "detect2d": {"epochs": 3}}}
@@ -50,7 +50,7 @@ def same_data(stored: dict, record: dict) -> bool:
     >>> same_data(a, {**a, "profile": {**a["profile"], "rig": 5}}), same_data(a, {**a, "seed": 1})
     (False, False)
     """
-    if any(stored.get(k) != record.get(k) for k in ("dataset_version", "seed", "frames")):
+    if any(stored.get(k) != record.get(k) for k in ("dataset_version", "seed", "frames", "sequences")):
         return False
     sp, rp = stored.get("profile") or {}, record.get("profile") or {}
     return all(sp.get(k) == rp.get(k) for k in DATA_SECTIONS)

@@ -23,12 +23,20 @@ from roadside.kitti.meta import FrameMeta
 from roadside.kitti.velodyne import write_points
 from roadside.sensors.suite import sensor_suite
 from roadside.sim.demand import make_scenario, write_scenario
-from roadside.sim.traffic import TrafficSimulation
+from roadside.sim.outputs import PARTIAL_PREFIX, SumoOutputs, finish_outputs
+from roadside.sim.traffic import TrafficSimulation, sumo_output_time
 
 
 @dataclass(frozen=True)
 class ScenarioTask:
-    """Frames ``first_id .. first_id + frames - 1`` of one scenario."""
+    """Frames ``first_id .. first_id + frames - 1`` of one scenario.
+
+    The last three fields are for sequences (:mod:`roadside.dataset.sequences`); left at their defaults,
+    the frame dataset's values apply: ``warmup_s`` (simulated time before the first frame) and
+    ``every_steps`` (SUMO steps between frames) from ``profile.dataset``, and SUMO writes no outputs.
+    With ``sumo_outputs`` SUMO writes its measurements (:mod:`roadside.sim.outputs`) into
+    ``sumo/outputs/<scenario>/``, on the grid of the frames.
+    """
 
     profile: Profile
     out_dir: Path
@@ -36,6 +44,9 @@ class ScenarioTask:
     scenario_index: int
     first_id: int
     frames: int
+    warmup_s: float | None = None
+    every_steps: int | None = None
+    sumo_outputs: bool = False
 
 
 def frame_id(index: int) -> str:
@@ -115,18 +126,25 @@ def record_scenario(task: ScenarioTask, ticks=None) -> list[str]:
     scenario = make_scenario(ds, task.seed, task.scenario_index)
     net = out_dir / "sumo" / "intersection.net.xml"
     step_s = profile.traffic.step_length_s
-    warmup_steps = int(round(ds.warmup_s / step_s))
-    end_s = ds.warmup_s + (task.frames + 1) * ds.record_every_steps * step_s
-    files = write_scenario(net, scenario, profile.traffic, end_s)
+    warmup_s = ds.warmup_s if task.warmup_s is None else task.warmup_s
+    every = ds.record_every_steps if task.every_steps is None else task.every_steps
+    warmup_steps = int(round(warmup_s / step_s))
+    end_s = warmup_s + (task.frames + 1) * every * step_s
+    outputs, options = None, ()
+    if task.sumo_outputs:
+        outputs = SumoOutputs(Path("outputs") / scenario.name,
+                              begin_s=sumo_output_time(warmup_steps * step_s, step_s), period_s=every * step_s)
+        options = ("--output-prefix", PARTIAL_PREFIX)
+    files = write_scenario(net, scenario, profile.traffic, end_s, outputs)
     calib_text = format_calib(calib_from_rig(rig))
     calib = parse_calib(calib_text)  # the labels are cut with the calibration exactly as the files hold it
     ids = [frame_id(task.first_id + j) for j in range(task.frames)]
     suite = None
-    with TrafficSimulation(files.sumocfg, scenario, step_s) as sim:
+    with TrafficSimulation(files.sumocfg, scenario, step_s, options) as sim:
         sim.advance(warmup_steps)
         for j, fid in enumerate(ids):
             if j:
-                sim.advance(ds.record_every_steps)
+                sim.advance(every)
             if not frame_complete(out_dir, fid, rig.num_cameras):
                 if suite is None:
                     suite = sensor_suite(profile, net, task.seed)
@@ -136,4 +154,6 @@ def record_scenario(task: ScenarioTask, ticks=None) -> list[str]:
                              calib_text)
             if ticks is not None:
                 ticks.put(1)
+    if outputs is not None:  # SUMO has closed its files: give them their final names
+        finish_outputs(net.parent / outputs.folder)
     return ids

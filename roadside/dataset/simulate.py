@@ -88,8 +88,6 @@ def simulate(profile: Profile, out_dir: str | Path, frames: int, seed: int, work
     ``workers`` scenario processes run side by side (libsumo allows one simulation per process).
     Raises ExportError for an unwritable folder, a folder holding another dataset, or bad arguments.
     """
-    from tqdm import tqdm
-
     out_dir = Path(out_dir)
     if frames < 1:
         raise ExportError(f"--frames must be at least 1, got {frames}")
@@ -97,23 +95,39 @@ def simulate(profile: Profile, out_dir: str | Path, frames: int, seed: int, work
         raise ExportError(f"--workers must be at least 1, got {workers}")
     if seed < 0:
         raise ExportError(f"--seed must be >= 0, got {seed}")
-    _check_writable(out_dir)
     record = run_record(profile, seed, frames)
+    prepare_folder(profile, out_dir, record)
+    counts = frames_per_scenario(frames, profile.dataset.num_scenarios)
+    firsts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(int)
+    tasks = [ScenarioTask(profile, out_dir, seed, i, int(firsts[i]), n) for i, n in enumerate(counts) if n > 0]
+    results = run_scenarios(tasks, workers, desc=f"simulate {out_dir.name}", progress=progress)
+    splits: dict[str, list[str]] = {name: [] for name in SPLITS}
+    for task, ids in zip(tasks, results):
+        splits[profile.dataset.split_of(task.scenario_index)].extend(ids)
+    return finish_folder(out_dir, record, splits)
+
+
+def prepare_folder(profile: Profile, out_dir: Path, record: dict) -> None:
+    """Check the folder is writable and claim it for ``record``; write the network and the empty KITTI tree."""
+    _check_writable(out_dir)
     claim_folder(out_dir, record)
     build_network(profile.traffic, out_dir / "sumo")
     for sub in ["velodyne", "calib", "label_velo", "meta"] + [f"{p}_{k}" for k in range(profile.rig.num_cameras)
                                                             for p in ("image", "label")]:
         (out_dir / "training" / sub).mkdir(parents=True, exist_ok=True)
 
-    counts = frames_per_scenario(frames, profile.dataset.num_scenarios)
-    firsts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(int)
-    tasks = [ScenarioTask(profile, out_dir, seed, i, int(firsts[i]), n) for i, n in enumerate(counts) if n > 0]
+
+def run_scenarios(tasks: list[ScenarioTask], workers: int, desc: str, progress: bool = True) -> list[list[str]]:
+    """Record the scenario tasks in a pool of ``workers`` processes; the frame ids of each task, in order."""
+    from tqdm import tqdm
+
+    frames = sum(t.frames for t in tasks)
     ctx = multiprocessing.get_context("spawn")
     with ctx.Manager() as manager:
         ticks = manager.Queue()
         with ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=ctx) as pool:
             futures = [pool.submit(record_scenario, t, ticks) for t in tasks]
-            with tqdm(total=frames, desc=f"simulate {out_dir.name}", unit="frame", disable=not progress) as bar:
+            with tqdm(total=frames, desc=desc, unit="frame", disable=not progress) as bar:
                 done = 0
                 while done < frames:
                     if all(f.done() for f in futures) and ticks.empty():
@@ -124,16 +138,16 @@ def simulate(profile: Profile, out_dir: str | Path, frames: int, seed: int, work
                         continue
                     done += 1
                     bar.update(1)
-            results = [f.result() for f in futures]  # re-raises a worker's error here
+            return [f.result() for f in futures]  # re-raises a worker's error here
 
-    splits: dict[str, list[str]] = {name: [] for name in SPLITS}
-    for task, ids in zip(tasks, results):
-        splits[profile.dataset.split_of(task.scenario_index)].extend(ids)
+
+def finish_folder(out_dir: Path, record: dict, splits: dict[str, list[str]]) -> Path:
+    """Write ``ImageSets/<split>.txt`` and, last, ``manifest.json`` (which marks the folder finished)."""
     (out_dir / "ImageSets").mkdir(exist_ok=True)
     for name, ids in splits.items():
         write_text_atomic(out_dir / "ImageSets" / f"{name}.txt", "".join(f"{i}\n" for i in ids))
     no_return = {}
-    for ids in results:
+    for ids in splits.values():
         for fid in ids:
             meta = read_meta(out_dir / "training" / "meta" / f"{fid}.json")
             missing = meta.track_id[meta.num_lidar_points == 0]
