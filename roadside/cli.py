@@ -39,6 +39,20 @@ def _simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _simulate_sequences(args: argparse.Namespace) -> int:
+    from roadside.config import ConfigError, load_profile
+    from roadside.dataset.manifest import ExportError
+    from roadside.dataset.sequences import ensure_sequences
+
+    try:
+        out = ensure_sequences(load_profile(args.profile), args.out, workers=args.workers)
+    except (ConfigError, ExportError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    print(f"wrote {out} (sequences.json lists the sequences; SUMO's own outputs in {out / 'sumo' / 'outputs'})")
+    return 0
+
+
 def _evaluate(args: argparse.Namespace) -> int:
     import dataclasses
 
@@ -223,6 +237,14 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
                      help="scenario processes side by side")
     sim.set_defaults(func=_simulate)
+
+    sq = sub.add_parser("simulate-sequences", help="record the profile's val/test sequences (whole unseen scenarios "
+                                                   "at the sequence rate, with SUMO's own outputs); resumes")
+    sq.add_argument("--profile", default="cpu", help="profile name (configs/NAME.yaml) or YAML path")
+    sq.add_argument("--out", help="folder (default: data/<profile>-seq-<fingerprint>)")
+    sq.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
+                    help="sequence processes side by side")
+    sq.set_defaults(func=_simulate_sequences)
 
     tr = sub.add_parser("train", help="train every detector of a profile (camera and LiDAR lanes side by side); "
                                       "resumes, and returns finished runs at once")
