@@ -40,15 +40,10 @@ def _simulate(args: argparse.Namespace) -> int:
 
 
 def _simulate_sequences(args: argparse.Namespace) -> int:
-    from roadside.config import ConfigError, load_profile
-    from roadside.dataset.manifest import ExportError
+    from roadside.config import load_profile
     from roadside.dataset.sequences import ensure_sequences
 
-    try:
-        out = ensure_sequences(load_profile(args.profile), args.out, workers=args.workers)
-    except (ConfigError, ExportError) as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
+    out = ensure_sequences(load_profile(args.profile), args.out, workers=args.workers)  # errors: main, exit 2
     print(f"wrote {out} (sequences.json lists the sequences; SUMO's own outputs in {out / 'sumo' / 'outputs'})")
     return 0
 
