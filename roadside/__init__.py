@@ -12,10 +12,12 @@ core                       ``paths``, ``atomic`` (atomic writes), ``digest`` (fi
                            one metrics-JSON writer), ``taxonomy`` (road-user types), ``config/`` (every
                            profile section as frozen dataclasses), ``geometry`` (frames, projections, boxes),
                            ``rig`` (the pole's sensor poses), ``paper`` (the paper's numbers), ``tables``
-world                      ``sim/`` (SUMO network, demand, libsumo stepping), ``scene/`` (trimesh world, vehicles)
+world                      ``sim/`` (SUMO network, demand, libsumo stepping, SUMO's own outputs),
+                           ``scene/`` (trimesh world, vehicles)
 file formats               ``kitti/`` (calib, labels, velodyne, meta, the dataset reader; nothing else)
 sensors                    ``sensors/`` (pyrender cameras, open3d LiDAR), ``groundtruth`` (visibility, labels)
-recording                  ``dataset/`` (scenario shards -> KITTI frames, process pool, manifest, ensure_dataset)
+recording                  ``dataset/`` (scenario shards -> KITTI frames, process pool, manifest, ensure_dataset,
+                           ensure_sequences)
 evaluation                 ``evaluate/`` (IoU, matching, KITTI and COCO AP, reports)
 records                    ``detections/`` (what the stages exchange: 3D boxes, per-frame detections, twin state)
 detectors                  ``detect2d/`` (YOLO via ultralytics), ``detect3d/`` (PointPillars, classical baseline);

@@ -4,6 +4,8 @@
 - :mod:`~roadside.dataset.manifest`  the run record, the folder claim, ``manifest.json`` (versions, splits, hashes)
 - :mod:`~roadside.dataset.simulate`  ``simulate``: scenario shards over a process pool, splits, the manifest
 - :mod:`~roadside.dataset.ensure`    ``ensure_dataset``: a profile's dataset folder, recorded only when missing
+- :mod:`~roadside.dataset.sequences` ``ensure_sequences``: the profile's val/test sequences (whole unseen scenarios at
+  the sequence rate, SUMO's own outputs beside them), with the same recording machinery
 
 The file formats themselves (calib, labels, velodyne, meta, the reader) are :mod:`roadside.kitti`.
 """
