@@ -28,7 +28,11 @@ class SequenceConfig:
     evaluation). Each records ``frames_per_sequence = round(duration_s * rate_hz)`` frames, one every
     ``1 / rate_hz`` s of simulated time: at SUMO's 0.05 s step, 10 Hz is every 2nd step
     (:meth:`every_steps`; the rate must divide the step rate). The defaults, 2 val + 4 test sequences
-    of 60 s at 10 Hz, are sized for the ``cpu`` profile.
+    of 60 s at 10 Hz, are sized for the ``cpu`` profile: 3,600 frames. Measured on the 2-core CPU machine
+    (cpu profile, a training job beside it): one 30 s sequence (300 frames) took 39 s with one worker
+    (about 5 s of start-up and SUMO warm-up, then 0.11 s a frame), two 15 s sequences 27 s with two
+    workers; so the default set takes about 6 min with 2 workers (8 min with one) and 2.1 GB (0.59 MB a
+    frame), plus about 13 MB of SUMO outputs per sequence (mostly E2 intervals, written from t = 0).
     """
 
     val_sequences: int = 2
