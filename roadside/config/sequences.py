@@ -24,7 +24,8 @@ FIRST_SEQUENCE_SCENARIO = MAX_SCENARIOS
 class SequenceConfig:
     """How many sequences each split gets, how long they run and how often a frame is taken.
 
-    ``val_sequences`` come first, then ``test_sequences`` (there is no train split: sequences are for
+    ``warmup_s`` must be a whole number of frame periods, so that the frames fall on the grid of SUMO's
+    periodic outputs. ``val_sequences`` come first, then ``test_sequences`` (there is no train split: sequences are for
     evaluation). Each records ``frames_per_sequence = round(duration_s * rate_hz)`` frames, one every
     ``1 / rate_hz`` s of simulated time: at SUMO's 0.05 s step, 10 Hz is every 2nd step
     (:meth:`every_steps`; the rate must divide the step rate). The defaults, 2 val + 4 test sequences
@@ -50,6 +51,9 @@ class SequenceConfig:
         _check(0 < self.duration_s <= 3600, "duration_s", f"must be in (0, 3600], got {self.duration_s}")
         _check(0 < self.rate_hz <= 100, "rate_hz", f"must be in (0, 100], got {self.rate_hz}")
         _check(0 <= self.warmup_s <= 3600, "warmup_s", f"must be in [0, 3600], got {self.warmup_s}")
+        periods = self.warmup_s * self.rate_hz  # SUMO's queue and E2 intervals start at t = 0, one per frame period
+        _check(abs(periods - round(periods)) < 1e-6, "warmup_s",
+               f"must be a whole number of frame periods (1 / rate_hz = {1 / self.rate_hz:g} s), got {self.warmup_s}")
         _check(self.frames_per_sequence >= 1, "duration_s",
                f"{self.duration_s} s at {self.rate_hz} Hz is less than one frame")
 

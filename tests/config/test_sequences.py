@@ -20,7 +20,7 @@ def test_defaults_and_profiles():
 
 @pytest.mark.parametrize("values, key", [({"duration_s": 0}, "duration_s"), ({"rate_hz": -1}, "rate_hz"),
                                          ({"val_sequences": 0, "test_sequences": 0}, "val_sequences"),
-                                         ({"warmup_s": 5000}, "warmup_s")])
+                                         ({"warmup_s": 5000}, "warmup_s"), ({"warmup_s": 40.05}, "warmup_s")])
 def test_bad_values_are_one_line_errors(values, key):
     with pytest.raises(ConfigError, match=f"^{key}") as err:
         SequenceConfig(**values)
