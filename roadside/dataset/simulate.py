@@ -27,6 +27,7 @@ import queue
 from pathlib import Path
 
 import numpy as np
+from tqdm.auto import tqdm
 
 from roadside.atomic import UnwritablePath, check_output_folder, remove_stale_temporaries, write_text_atomic
 from roadside.config import Profile
@@ -49,33 +50,11 @@ def frames_per_scenario(frames: int, num_scenarios: int) -> list[int]:
     return [base + (1 if i < extra else 0) for i in range(num_scenarios)]
 
 
-
-
-
-
 def _check_writable(out_dir: Path) -> None:
     try:
         check_output_folder(out_dir)
     except UnwritablePath as err:
         raise ExportError(f"{out_dir}: cannot write the dataset there ({err.problem})") from None
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
 
 
 def simulate(profile: Profile, out_dir: str | Path, frames: int, seed: int, workers: int = 1,
@@ -85,8 +64,6 @@ def simulate(profile: Profile, out_dir: str | Path, frames: int, seed: int, work
     ``workers`` scenario processes run side by side (libsumo allows one simulation per process).
     Raises ExportError for an unwritable folder, a folder holding another dataset, or bad arguments.
     """
-    from tqdm import tqdm
-
     out_dir = Path(out_dir)
     if frames < 1:
         raise ExportError(f"--frames must be at least 1, got {frames}")
@@ -94,8 +71,21 @@ def simulate(profile: Profile, out_dir: str | Path, frames: int, seed: int, work
         raise ExportError(f"--workers must be at least 1, got {workers}")
     if seed < 0:
         raise ExportError(f"--seed must be >= 0, got {seed}")
-    _check_writable(out_dir)
     record = run_record(profile, seed, frames)
+    prepare_folder(profile, out_dir, record)
+    counts = frames_per_scenario(frames, profile.dataset.num_scenarios)
+    firsts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(int)
+    tasks = [ScenarioTask(profile, out_dir, seed, i, int(firsts[i]), n) for i, n in enumerate(counts) if n > 0]
+    results = run_scenarios(tasks, workers, desc=f"simulate {out_dir.name}", progress=progress)
+    splits: dict[str, list[str]] = {name: [] for name in SPLITS}
+    for task, ids in zip(tasks, results):
+        splits[profile.dataset.split_of(task.scenario_index)].extend(ids)
+    return finish_folder(out_dir, record, splits)
+
+
+def prepare_folder(profile: Profile, out_dir: Path, record: dict) -> None:
+    """Check the folder is writable and claim it for ``record``; write the network and the empty KITTI tree."""
+    _check_writable(out_dir)
     claim_folder(out_dir, record)
     remove_stale_temporaries(out_dir)  # what a killed run was writing when it died
     build_network(profile.traffic, out_dir / "sumo")
@@ -103,12 +93,14 @@ def simulate(profile: Profile, out_dir: str | Path, frames: int, seed: int, work
                                                             for p in ("image", "label")]:
         (out_dir / "training" / sub).mkdir(parents=True, exist_ok=True)
 
-    counts = frames_per_scenario(frames, profile.dataset.num_scenarios)
-    firsts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(int)
-    tasks = [ScenarioTask(profile, out_dir, seed, i, int(firsts[i]), n) for i, n in enumerate(counts) if n > 0]
-    with scenario_pool(min(workers, len(tasks))) as (pool, ticks):  # its processes die with this one
+
+def run_scenarios(tasks: list[ScenarioTask], workers: int, desc: str, progress: bool = True) -> list[list[str]]:
+    """Record the scenario tasks in a pool of ``workers`` processes (which die with this one); the frame
+    ids of each task, in order."""
+    frames = sum(t.frames for t in tasks)
+    with scenario_pool(min(workers, len(tasks))) as (pool, ticks):
         futures = [pool.submit(record_scenario, t, ticks) for t in tasks]
-        with tqdm(total=frames, desc=f"simulate {out_dir.name}", unit="frame", disable=not progress) as bar:
+        with tqdm(total=frames, desc=desc, unit="frame", disable=not progress) as bar:
             done = 0
             while done < frames:
                 if all(f.done() for f in futures) and ticks.empty():
@@ -119,25 +111,21 @@ def simulate(profile: Profile, out_dir: str | Path, frames: int, seed: int, work
                     continue
                 done += 1
                 bar.update(1)
-        results = [f.result() for f in futures]  # re-raises a worker's error here
+        return [f.result() for f in futures]  # re-raises a worker's error here
 
-    splits: dict[str, list[str]] = {name: [] for name in SPLITS}
-    for task, ids in zip(tasks, results):
-        splits[profile.dataset.split_of(task.scenario_index)].extend(ids)
+
+def finish_folder(out_dir: Path, record: dict, splits: dict[str, list[str]]) -> Path:
+    """Write ``ImageSets/<split>.txt`` and, last, ``manifest.json`` (which marks the folder finished)."""
     (out_dir / "ImageSets").mkdir(exist_ok=True)
     for name, ids in splits.items():
         write_text_atomic(out_dir / "ImageSets" / f"{name}.txt", "".join(f"{i}\n" for i in ids))
     no_return = {}
-    for ids in results:
+    for ids in splits.values():
         for fid in ids:
             meta = read_meta(out_dir / "training" / "meta" / f"{fid}.json")
             missing = meta.track_id[meta.num_lidar_points == 0]
             if len(missing):
                 no_return[fid] = [str(t) for t in missing]
     return write_manifest(out_dir, record, splits, no_return)
-
-
-
-
 
 
