@@ -25,6 +25,7 @@ detectors                  ``detect2d/`` (YOLO via ultralytics), ``detect3d/`` (
 views                      ``plots/`` (matplotlib figures of data and detections)
 fusion                     ``fusion/`` (association, camera-only lift, the fused frame)
 track                      ``track/`` (Kalman tracking of the twin states across frames: ids, velocities)
+traffic                    ``traffic/`` (movement counts, queues, speeds from the tracks and from SUMO's outputs)
 twin                       ``twin/`` (gain, cases, Figs. 5-6 views, animation)
 applications               ``online`` (the near-real-time loop), ``pipeline`` and ``training`` (cached stages
                            for notebooks and ``make reproduce``), ``notebooks``, ``cli``
@@ -46,6 +47,7 @@ LAYERS = (
     "plots",
     "fusion",
     "track",
+    "traffic",
     "twin",
     "online", "pipeline", "training", "notebooks", "cli", "__main__",
 )

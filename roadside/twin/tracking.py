@@ -80,7 +80,7 @@ class TrackingReport:
         twin_f1: ``system -> FrameF1`` of the twin's tracks; detection_f1: the same of the untracked states.
         ms_per_frame: ``system -> median`` milliseconds of one tracker update.
         configs: each system's fusion settings; track: the tracker's.
-        states: ``system -> per sequence the tracked states``.
+        states: ``system -> per sequence the tracked states``; truths: per sequence the ground truth.
     """
 
     results: dict[str, TrackingResult]
@@ -93,6 +93,7 @@ class TrackingReport:
     num_frames: int
     source: dict = field(default_factory=dict)
     states: dict = field(default_factory=dict, repr=False)
+    truths: tuple = field(default=(), repr=False)
 
     def summary_rows(self) -> list[dict]:
         """One row per system: the headline metrics (percent), twin and detection F1, ms per frame."""
@@ -156,7 +157,8 @@ def measure_tracking(truths: Sequence[FrameTruth], detections: Sequence[FrameDet
         ms[system] = float(np.median(times)) if times else float("nan")
         kept[system] = tracked_states
     return TrackingReport(results=results, twin_f1=twin, detection_f1=det_f1, ms_per_frame=ms, configs=dict(configs),
-                          track=track, num_sequences=len(seqs), num_frames=len(truths), states=kept)
+                          track=track, num_sequences=len(seqs), num_frames=len(truths), states=kept,
+                          truths=tuple([truths[i] for i in ix] for ix in seqs))
 
 
 def measure_tracking_dataset(data_root: str | Path, pred_root: str | Path, split: str, profile: Profile,
@@ -174,3 +176,24 @@ def measure_tracking_dataset(data_root: str | Path, pred_root: str | Path, split
 def write_tracking(report: TrackingReport, path: str | Path) -> Path:
     """Write :meth:`TrackingReport.to_dict` as ``tracking.json``, atomically."""
     return write_json(path, report.to_dict())
+
+
+def track_trajectories(states: Sequence[TwinState]) -> dict[int, np.ndarray]:
+    """``track id -> (T, 3)`` rows ``(time_s, x, y)`` of the twin's tracks (confirmed and coasting) over a sequence."""
+    rows: dict[int, list] = {}
+    for s in states:
+        keep = np.isin(s.track_status, TWIN_STATUSES)
+        for tid, (x, y) in zip(s.track_id[keep], s.boxes[keep, :2]):
+            rows.setdefault(int(tid), []).append((s.time_s, x, y))
+    return {k: np.asarray(v, dtype=np.float64) for k, v in rows.items()}
+
+
+def truth_trajectories(truths: Sequence[FrameTruth], counted_only: bool = True) -> dict[str, np.ndarray]:
+    """``SUMO id -> (T, 3)`` rows ``(time_s, x, y)`` of the ground truth over a sequence (objects some
+    sensor saw, by default: the ones the twin is scored on)."""
+    rows: dict[str, list] = {}
+    for t in truths:
+        keep = t.counted if counted_only else np.ones(len(t), dtype=bool)
+        for vid, (x, y) in zip(t.track_id[keep], t.boxes[keep, :2]):
+            rows.setdefault(str(vid), []).append((t.time_s, x, y))
+    return {k: np.asarray(v, dtype=np.float64) for k, v in rows.items()}

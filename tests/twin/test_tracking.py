@@ -1,0 +1,102 @@
+"""roadside.twin.tracking: three systems tracked over synthetic 10 Hz sequences and scored with TrackEval."""
+
+import json
+
+import numpy as np
+import pytest
+
+from roadside.config import RigConfig, load_profile
+from roadside.config.fusion import FusionConfig
+from roadside.kitti.dataset import KittiDataset
+from roadside.plots.tracking import plot_tracking_metrics, plot_trajectories
+from roadside.twin.gain import SYSTEMS
+from roadside.twin.synthetic import pseudo_detections, write_synthetic_dataset
+from roadside.twin.tracking import (
+    METRIC_KEYS,
+    measure_tracking,
+    measure_tracking_dataset,
+    sequences_of,
+    track_trajectories,
+    truth_trajectories,
+    write_tracking,
+)
+from roadside.twin.truth import frame_truth
+
+from .test_gain import _write_predictions
+
+RIG = RigConfig()
+
+
+@pytest.fixture(scope="module")
+def sequence_root(tmp_path_factory):
+    """Three synthetic scenarios of 25 frames at 10 Hz (the last one the test split)."""
+    return write_synthetic_dataset(tmp_path_factory.mktemp("seq"), frames_per_scenario=25, scenarios=3, seed=4,
+                                   vehicles=10, dt_s=0.1)
+
+
+@pytest.fixture(scope="module")
+def report(sequence_root):
+    ds = KittiDataset(sequence_root)
+    ids = ds.frame_ids("train") + ds.frame_ids("test")  # two sequences
+    rng = np.random.default_rng(0)
+    truths = [frame_truth(ds, f, RIG) for f in ids]
+    dets = [pseudo_detections(ds, f, rng) for f in ids]
+    calibs = [ds.calib(f) for f in ids]
+    return measure_tracking(truths, dets, calibs, RIG, dict.fromkeys(SYSTEMS, FusionConfig()))
+
+
+def test_sequences_are_scenarios_in_time_order(sequence_root):
+    ds = KittiDataset(sequence_root)
+    ids = ds.frame_ids("test") + ds.frame_ids("train")
+    truths = [frame_truth(ds, f, RIG) for f in ids]
+    seqs = sequences_of(truths[::-1])
+    assert len(seqs) == 2 and sorted(len(s) for s in seqs) == [25, 25]
+    for s in seqs:
+        times = [truths[::-1][i].time_s for i in s]
+        assert times == sorted(times) and np.allclose(np.diff(times), 0.1)
+
+
+def test_each_system_is_tracked_and_scored(report):
+    assert report.num_sequences == 2 and report.num_frames == 50
+    for s in SYSTEMS:
+        r = report.results[s]
+        assert r.num_sequences == 2 and r.num_gt_ids > 0 and 0 <= r.hota <= 100
+        assert set(r.by_band) == {"0-30m", "30-50m", "50-100m"}
+        assert report.ms_per_frame[s] > 0
+    fused, lidar = report.results["fused"], report.results["lidar"]
+    # pseudo detections are near the truth: the fused twin holds its vehicles with few id switches
+    assert fused.hota > 50 and fused.idf1 > 50 and fused.id_switches < fused.num_gt_ids
+    # the twin remembers: a vehicle whose LiDAR detection drops for a frame stays in the twin
+    assert report.twin_f1["lidar"].recall >= report.detection_f1["lidar"].recall - 5
+    assert fused.deta >= lidar.deta - 5  # the cameras add what the LiDAR misses
+
+
+def test_tracking_json_has_the_issue_keys(report, tmp_path):
+    d = json.loads(write_tracking(report, tmp_path / "m" / "tracking.json").read_text())
+    for s in SYSTEMS:
+        assert set(METRIC_KEYS) <= set(d[s]) and {"by_band", "twin_f1", "ms_per_frame"} <= set(d[s])
+        assert set(METRIC_KEYS) <= set(d[s]["by_band"]["0-30m"])
+    assert d["twin"] == "the tracker's confirmed and coasting tracks" and "operating_points" in d
+    rows = report.summary_rows()
+    assert [r["system"] for r in rows] == list(SYSTEMS) and len(report.band_rows()) == 9
+
+
+def test_trajectories_and_their_plots(report, tmp_path):
+    tracks = track_trajectories(report.states["fused"][0])
+    truth = truth_trajectories(report.truths[0])
+    assert tracks and truth and all(v.shape[1] == 3 for v in tracks.values())
+    assert all(np.all(np.diff(v[:, 0]) > 0) for v in tracks.values())  # one row per frame, in time order
+    fig = plot_trajectories(tracks, truth)
+    fig.savefig(tmp_path / "t.png", dpi=60)
+    fig = plot_tracking_metrics(report.summary_rows())
+    fig.savefig(tmp_path / "m.png", dpi=60)
+    assert (tmp_path / "t.png").stat().st_size > 5_000 and (tmp_path / "m.png").stat().st_size > 5_000
+
+
+def test_over_a_dataset_split(sequence_root, tmp_path):
+    ds = KittiDataset(sequence_root)
+    _write_predictions(ds, ds.frame_ids("test"), tmp_path / "pred", seed=1)
+    profile = load_profile("smoke")
+    r = measure_tracking_dataset(sequence_root, tmp_path / "pred", "test", profile,
+                                 dict.fromkeys(SYSTEMS, profile.fusion))
+    assert r.num_sequences == 1 and r.to_dict()["split"] == "test"
