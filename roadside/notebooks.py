@@ -24,7 +24,7 @@ def run_notebooks(profile: str, out_dir: str | Path, results_dir: str | Path | N
     file) before any kernel starts or ``out_dir`` is made.
     """
     load_profile(profile)
-    import papermill
+    import papermill  # deferred: heavy, and only needed to execute notebooks
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -2,9 +2,6 @@
 
 KITTI's own constants (difficulty limits, 41 recall positions) are not configuration; they live
 in :mod:`roadside.evaluate.kitti_ap` so numbers stay comparable with published ones.
-
-This module imports nothing from ``roadside`` at load time: :mod:`roadside.config` imports it to
-build ``Profile``, so the error type is fetched when a value is checked.
 """
 
 from __future__ import annotations

@@ -5,9 +5,6 @@ modeling"): every detection enters the association, matched pairs are always kep
 detections are kept when their confidence clears their sensor's threshold. The paper gives no
 threshold value; 0.5 is the operating point the evaluator reports at (``EvalConfig``) and the
 sweep in :mod:`roadside.twin.gain` shows the whole range.
-
-This module imports nothing from ``roadside`` at load time: :mod:`roadside.config` imports it to
-build ``Profile``.
 """
 
 from __future__ import annotations

@@ -3,9 +3,6 @@
 The paper's twin has no tracker (its ids are per frame), so none of these values comes from it;
 the defaults are ours, chosen for 10 Hz frames of vehicles at an urban intersection, and each is
 explained where it is declared. Times are seconds (not frames), so any frame rate works.
-
-This module imports nothing from ``roadside`` at load time: :mod:`roadside.config` imports it to
-build ``Profile``.
 """
 
 from __future__ import annotations

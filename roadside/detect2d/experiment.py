@@ -122,7 +122,9 @@ def table3_configs(cfg: Detect2DConfig) -> list[Detect2DConfig]:
 def table3_row(cfg: Detect2DConfig, dataset_root: str | Path, split: str = "test", config: EvalConfig = EvalConfig(),
                speed_repeats: int = 5, progress: bool = True) -> dict:
     """Train (or reuse) one Table 3 variant and measure its row (see :data:`TABLE3_COLUMNS`)."""
-    from ultralytics.utils.torch_utils import get_flops
+    from ultralytics.utils.torch_utils import (
+        get_flops,  # deferred: ultralytics only after roadside.detect2d.offline.setup()
+    )
 
     result = train_detector(cfg, dataset_root)
     _, ev = evaluate_run(result, cfg, dataset_root, split, config, progress)

@@ -52,7 +52,9 @@ def build_network(model_yaml: str | dict, num_classes: int, verbose: bool = Fals
     (True, 32)
     """
     offline.setup()
-    from ultralytics.nn.tasks import DetectionModel
+    from ultralytics.nn.tasks import (
+        DetectionModel,  # deferred: ultralytics only after roadside.detect2d.offline.setup()
+    )
 
     return DetectionModel(cfg=model_yaml, nc=num_classes, verbose=verbose)
 

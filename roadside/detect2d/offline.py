@@ -39,6 +39,9 @@ from collections.abc import Iterator
 from pathlib import Path
 from types import ModuleType
 
+import matplotlib
+import numpy as np
+
 from roadside.atomic import write_with
 from roadside.paths import BUILD_DIR
 
@@ -96,8 +99,6 @@ def config_dir() -> Path:
 
 
 def _local_font() -> Path:
-    import matplotlib
-
     font = Path(matplotlib.get_data_path()) / "fonts" / "ttf" / "DejaVuSans.ttf"
     if not font.is_file():
         raise OfflineSetupError(f"{font}: matplotlib's DejaVuSans.ttf is missing; it stands in for Arial.ttf")
@@ -120,8 +121,7 @@ def install_fonts(user_dir: Path) -> list[Path]:
 @contextlib.contextmanager
 def _keep_print_options() -> Iterator[None]:
     """Undo the global numpy/torch print options ``import ultralytics`` sets (they change every array's repr)."""
-    import numpy as np
-    import torch
+    import torch  # deferred: what ultralytics changed is undone after it was imported
     from torch._tensor_str import PRINT_OPTS
 
     numpy_opts = np.get_printoptions()
@@ -154,7 +154,7 @@ def setup() -> Path:
     install_fonts(user_dir)
 
     with _keep_print_options():
-        import ultralytics.utils as uu
+        import ultralytics.utils as uu  # deferred: ultralytics only after its offline settings
 
     if uu.ONLINE:
         raise OfflineSetupError("ultralytics.utils.ONLINE is True although YOLO_OFFLINE=1 was set")
@@ -183,7 +183,7 @@ def quiet(enabled: bool = True) -> Iterator[None]:
     if not enabled:
         yield
         return
-    import ultralytics.utils as uu
+    import ultralytics.utils as uu  # deferred: ultralytics only after its offline settings
 
     before = uu.LOGGER.level
     uu.LOGGER.setLevel(max(before, logging.WARNING))
@@ -196,6 +196,6 @@ def quiet(enabled: bool = True) -> Iterator[None]:
 def ultralytics_module() -> ModuleType:
     """``import ultralytics`` after :func:`setup` (the one way this package imports it)."""
     setup()
-    import ultralytics
+    import ultralytics  # deferred: ultralytics only after its offline settings (this function sets them)
 
     return ultralytics

@@ -25,8 +25,10 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+import cv2
 import numpy as np
 import torch
+from tqdm.auto import tqdm
 
 from roadside.config.detect2d import Detect2DConfig, Infer2DConfig
 from roadside.detect2d import offline
@@ -72,7 +74,6 @@ def letterbox(images: Sequence[np.ndarray], imgsz: int, stride: int = 32) -> tup
 
     The runners (:mod:`roadside.detect2d.runtime`) convert it to float in [0, 1].
     """
-    import cv2
 
     sizes = [img.shape[:2] for img in images]
     H, W = batch_input_shape(sizes, imgsz, stride)
@@ -118,7 +119,9 @@ def postprocess(raw: torch.Tensor, placements: Sequence[Letterbox], infer: Infer
     """NMS on the raw head output ``(B, 4 + nc, A)`` and Eq. (8) rows in each original image's pixels."""
     offline.setup()
     import torchvision  # noqa: F401  ultralytics uses torchvision's C++ NMS only once torchvision is imported
-    from ultralytics.utils.nms import non_max_suppression
+    from ultralytics.utils.nms import (
+        non_max_suppression,  # deferred: ultralytics only after roadside.detect2d.offline.setup()
+    )
 
     kept = non_max_suppression(raw, conf_thres=infer.conf, iou_thres=infer.iou, max_det=infer.max_det, nc=num_classes)
     out = []
@@ -236,7 +239,6 @@ def predict_dataset(detector: Detector, dataset_root: str | Path, split: str, pr
     With ``resume``, frames whose files all exist already are skipped (files are written atomically,
     so an existing file is a complete one). Returns the number of frames run.
     """
-    from tqdm.auto import tqdm
 
     ds = KittiDataset(dataset_root)
     done = 0

@@ -79,7 +79,6 @@ def predict_split(weights: str | Path, dataset_root: str | Path, split: str, pre
 
 
 def _frames(dataset_root: str | Path, pred_root: str | Path, split: str, cameras: Sequence[int]):
-
     ds = KittiDataset(dataset_root)
     ids = ds.frame_ids(split)
     preds = {k: read_predictions(pred_root, label_folder(k), ids) for k in cameras}

@@ -142,7 +142,7 @@ class OnnxRunner:
 
     def __init__(self, model: LoadedModel, threads: int = 0, cache_dir: str | Path | None = None,
                  dynamic: bool = True, shape: tuple[int, int, int] = (4, 480, 640)):
-        import onnxruntime as ort
+        import onnxruntime as ort  # deferred: an optional backend
 
         digest = _weights_digest(model)
         folder = Path(cache_dir) if cache_dir is not None else Path(tempfile.gettempdir()) / f"roadside-onnx-{os.getuid()}"

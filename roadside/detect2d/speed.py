@@ -9,10 +9,12 @@ the other jobs sharing this machine's two cores.
 from __future__ import annotations
 
 import statistics
+import tempfile
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
+import cv2
 import numpy as np
 import torch
 
@@ -85,7 +87,6 @@ class Timing:
 
 def _square(images: Sequence[np.ndarray], imgsz: int) -> list[np.ndarray]:
     """Pad each image (after scaling its long side to ``imgsz``) to a square, as a square letterbox does."""
-    import cv2
 
     out = []
     for img in images:
@@ -170,7 +171,6 @@ def time_variants(model: LoadedModel, infer: Infer2DConfig, variants: Sequence[V
     """:func:`time_variant` of each variant, as ``{name: Timing.as_dict()}`` (what the benchmark and
     notebook 03's speed figure show). ONNX exports go to ``onnx_cache`` (default a temporary folder,
     removed afterwards)."""
-    import tempfile
 
     out = {}
     with tempfile.TemporaryDirectory(prefix="roadside-onnx-") as tmp:

@@ -181,7 +181,7 @@ def offline_amp_check(model: torch.nn.Module) -> bool:
 
 @contextlib.contextmanager
 def _no_download_amp_check() -> Iterator[None]:
-    import ultralytics.engine.trainer as trainer_module
+    import ultralytics.engine.trainer as trainer_module  # deferred: ultralytics only after roadside.detect2d.offline.setup()
 
     original = trainer_module.check_amp
     trainer_module.check_amp = offline_amp_check
@@ -197,8 +197,8 @@ def _cpu_bf16(enabled: bool) -> Iterator[None]:
     if not enabled:
         yield
         return
-    import ultralytics.engine.trainer as trainer_module
-    import ultralytics.engine.validator as validator_module
+    import ultralytics.engine.trainer as trainer_module  # deferred: ultralytics only after roadside.detect2d.offline.setup()
+    import ultralytics.engine.validator as validator_module  # deferred: ultralytics only after roadside.detect2d.offline.setup()
 
     originals = trainer_module.autocast, validator_module.autocast
 
@@ -366,7 +366,7 @@ def train(cfg: Detect2DConfig, dataset_root: str | Path, run_dir: str | Path, re
         FileExistsError: ``run_dir`` exists and is not a run folder.
     """
     offline.setup()
-    from ultralytics import YOLO
+    from ultralytics import YOLO  # deferred: ultralytics only after roadside.detect2d.offline.setup()
 
     run_dir = Path(run_dir).resolve()
     view = build_yolo_view(dataset_root, cfg, view_dir)

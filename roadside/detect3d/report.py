@@ -18,6 +18,7 @@ distance band (``0-30``, ``30-50``, ``50-100`` m from the pole) and ``overall``.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -157,7 +158,6 @@ def baseline_results(profile: Profile, data_root: str | Path, cache_dir: str | P
 
     Its field is the square it searches (``half_extent_m``); ``cache_dir`` is keyed here by its settings.
     """
-    import functools
 
     config = config or Baseline3dConfig(road_z=-profile.rig.height_m)
     h = config.half_extent_m
@@ -193,7 +193,6 @@ def write_metrics(results_dir, name: str, entries: dict) -> Path:
 
 #: The paper's PointPillars figures, for the tables' "paper" column (roadside.paper.RESULTS).
 def _paper_pointpillars() -> str:
-
     return (f"about {RESULTS['pointpillars_map_percent']:.0f} % mAP; "
             f"{RESULTS['pointpillars_fps_gpu_tensorrt']:.0f} FPS on GPU/TensorRT")
 

@@ -17,7 +17,7 @@ class torch_threads:
         self.n = int(n)
 
     def __enter__(self):
-        import torch
+        import torch  # deferred: the classical baseline is timed without torch
 
         self.before = torch.get_num_threads()
         if self.n:
@@ -25,7 +25,7 @@ class torch_threads:
         return self
 
     def __exit__(self, *exc):
-        import torch
+        import torch  # deferred: the classical baseline is timed without torch
 
         torch.set_num_threads(self.before)
         return False

@@ -45,6 +45,7 @@ from pathlib import Path
 from typing import Literal
 
 import numpy as np
+from tqdm import tqdm
 
 from roadside.config.evaluate import EvalConfig
 from roadside.evaluate.classes import ClassSpec, evaluated_classes
@@ -602,7 +603,6 @@ def evaluate_dataset(
     Returns:
         :class:`Evaluation` whose ``source`` names the folders, split, label folder and region.
     """
-    from tqdm import tqdm
 
     if kind not in KINDS:
         raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")

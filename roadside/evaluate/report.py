@@ -6,6 +6,9 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
 from roadside.atomic import write_with
 from roadside.evaluate.evaluator import Evaluation
 
@@ -55,8 +58,6 @@ def format_table(ev: Evaluation) -> str:
 def plot_pr_curves(ev: Evaluation, path: str | Path, class_name: str | None = None) -> None:
     """Precision-recall curves of one class (default the first): one panel per IoU threshold, one
     curve per level (precision at the devkit's score thresholds), the operating point marked."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
 
     name = ev.classes[0] if class_name is None else class_name
     n = len(ev.iou_thresholds)

@@ -25,6 +25,7 @@ camera whose image it appears in (an object on the border of two images).
 from __future__ import annotations
 
 import numpy as np
+from scipy.optimize import linear_sum_assignment
 
 from roadside.fusion.sensors import CameraGeometry
 from roadside.geometry import camera_to_image, transform_points
@@ -93,7 +94,6 @@ def assign(candidates: np.ndarray, camera_scores: np.ndarray, closeness: np.ndar
     >>> assign(np.array([[True, True], [True, False]]), np.array([0.9, 0.6]), np.full((2, 2), 0.5)).tolist()
     [1, 0]
     """
-    from scipy.optimize import linear_sum_assignment
 
     candidates = np.asarray(candidates, dtype=bool)
     n, m = candidates.shape

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from matplotlib.collections import LineCollection, PolyCollection
 
 from roadside.geometry import box_corners
 
@@ -14,7 +15,6 @@ def box_footprints(boxes: np.ndarray) -> np.ndarray:
 
 def draw_boxes_bev(ax, boxes: np.ndarray, color: str = "red", lw: float = 1.2, heading: bool = True, label=None):
     """Outline ``(N, 7)`` boxes from above, with a tick from the centre to the front. Returns ``ax``."""
-    from matplotlib.collections import LineCollection, PolyCollection
 
     boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 7)
     if not len(boxes):

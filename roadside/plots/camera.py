@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
+from matplotlib.collections import LineCollection
+from matplotlib.patches import Rectangle
 
 from roadside.geometry import BOX_EDGES, box_corners, camera_to_image, lidar_to_reference, transform_points
 from roadside.kitti.calib import Calib
@@ -42,8 +44,6 @@ def draw_image_with_boxes(ax, image: np.ndarray, bbox: np.ndarray | None = None,
                           points_uv: np.ndarray | None = None, title: str | None = None):
     """Show ``image`` with 2D boxes ``(M, 4)`` (left top right bottom px), projected 3D boxes ``(N, 7)``
     and/or marked pixels ``(P, 2)``. Returns ``ax``."""
-    from matplotlib.collections import LineCollection
-    from matplotlib.patches import Rectangle
 
     ax.imshow(image)
     h, w = image.shape[:2]

@@ -5,7 +5,10 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import matplotlib.pyplot as plt
 import numpy as np
+import sumolib
+from matplotlib.patches import Circle, Polygon, Wedge
 
 from roadside.config import RigConfig
 
@@ -28,7 +31,6 @@ def network_polygons(net_file: str | Path) -> dict[str, list[np.ndarray]]:
 
     Keys: ``road`` (vehicle lanes), ``sidewalk``, ``crossing``, ``junction``.
     """
-    import sumolib
 
     net = sumolib.net.readNet(str(net_file), withInternal=True, withPedestrianConnections=True)
     out: dict[str, list[np.ndarray]] = {"road": [], "sidewalk": [], "crossing": [], "junction": []}
@@ -60,8 +62,6 @@ def plot_coverage(net_file: str | Path, rig: RigConfig, ax=None, fov_length_m: f
 
     Returns the matplotlib axes.
     """
-    import matplotlib.pyplot as plt
-    from matplotlib.patches import Circle, Polygon, Wedge
 
     if ax is None:
         _, ax = plt.subplots(figsize=(8, 8))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
+import matplotlib.pyplot as plt
 import numpy as np
 
 from roadside.detect2d.predict import rows_to_xyxy
@@ -13,7 +14,6 @@ from roadside.plots.camera import draw_image_with_boxes
 def plot_training_curve(rows: Sequence[Mapping[str, float]], title: str = ""):
     """Two panels from ``curve.csv`` rows (:func:`roadside.detect2d.train.read_curve`): the training
     losses per epoch, and validation mAP50 / mAP50-95 (percent) against epochs and minutes."""
-    import matplotlib.pyplot as plt
 
     if not rows:
         raise ValueError("no curve rows to plot (has the run finished an epoch?)")
@@ -49,7 +49,6 @@ def plot_training_curve(rows: Sequence[Mapping[str, float]], title: str = ""):
 def plot_ap_by_height(rows: Sequence[Mapping], title: str = "AP by ground-truth box height"):
     """Bars of AP50 and AP50-95 per height band (:func:`roadside.detect2d.report.ap_by_height`),
     the band's number of vehicles under each pair."""
-    import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(7, 4))
     x = np.arange(len(rows))
@@ -72,7 +71,6 @@ def plot_ap_by_height(rows: Sequence[Mapping], title: str = "AP by ground-truth 
 def plot_speed(timings: Mapping[str, Mapping], target_fps_4cams: float = 10.0, title: str = ""):
     """Horizontal bars per variant (``Timing.as_dict()`` by name): milliseconds per image, and frames
     of all four cameras per second against the target (dashed)."""
-    import matplotlib.pyplot as plt
 
     names = list(timings)
     ms = [timings[n]["ms_per_image"] for n in names]
@@ -98,7 +96,6 @@ def plot_detections(images: Sequence[np.ndarray], truth: Sequence[np.ndarray], d
                     titles: Sequence[str] | None = None, min_score: float = 0.25, columns: int = 2):
     """A grid of camera images: ground-truth boxes (green) and detections with score >= ``min_score``
     (red, score written above), from ``(M, 4)`` label boxes and Eq. (8) rows ``(n, 6)`` per image."""
-    import matplotlib.pyplot as plt
 
     rows_n = int(np.ceil(len(images) / columns))
     fig, axes = plt.subplots(rows_n, columns, figsize=(7 * columns, 5.3 * rows_n), squeeze=False)

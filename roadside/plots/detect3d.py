@@ -4,7 +4,9 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.patches import Rectangle
 
 from roadside.plots.bev import draw_boxes_bev, plot_bev
 
@@ -14,7 +16,6 @@ BAND_ORDER = ("0-30", "30-50", "50-100", "overall")
 def plot_training_curves(histories: dict):
     """Loss parts and learning rate per epoch, one line style per run (``histories``: name -> loss rows
     of ``TrainResult.history``). Returns the figure."""
-    import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 3, figsize=(15, 4))
     for i, (name, rows) in enumerate(histories.items()):
@@ -41,7 +42,6 @@ def plot_training_curves(histories: dict):
 def plot_ap_by_band(entries: dict, metric: str = "ap3d_r40_iou07"):
     """Grouped bars of ``metric`` per distance band for each detector (``entries``: name -> figures of
     ``roadside.detect3d.report``): in coverage (solid) and over the whole 100 m (hatched). Returns the figure."""
-    import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(11, 4.2))
     n = len(entries)
@@ -69,7 +69,6 @@ def plot_ap_by_band(entries: dict, metric: str = "ap3d_r40_iou07"):
 def plot_speed(speeds: dict, target_hz: float = 10.0):
     """Milliseconds per sweep on the CPU, stacked by stage where known (``speeds``: name -> the
     ``speed`` dict of ``roadside.detect3d.speed.time_detector``), with the frames/s and a target line."""
-    import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(9, 0.9 + 0.8 * len(speeds)))
     names = list(speeds)
@@ -95,7 +94,6 @@ def plot_speed(speeds: dict, target_hz: float = 10.0):
 
 def draw_region(ax, xy_range: Sequence[float], color: str = "white", label: str | None = None):
     """Outline a detector's x-y range ``(x_min, y_min, x_max, y_max)`` (metres, lidar frame). Returns ``ax``."""
-    from matplotlib.patches import Rectangle
 
     x0, y0, x1, y1 = (float(v) for v in xy_range)
     ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, edgecolor=color, ls="--", lw=1.0, label=label))

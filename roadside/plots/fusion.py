@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import matplotlib.pyplot as plt
 import numpy as np
 
 SYSTEM_COLORS = {"lidar": "#ff7f0e", "camera": "#1f77b4", "fused": "#d62728"}
@@ -9,7 +10,6 @@ SYSTEM_COLORS = {"lidar": "#ff7f0e", "camera": "#1f77b4", "fused": "#d62728"}
 
 def plot_gain_by_band(band_rows: list[dict], title: str = "F1 by distance band (centre distance <= 2 m)"):
     """Grouped bars: F1 of LiDAR only, camera only and fused in each band (rows of ``GainReport.band_rows``)."""
-    import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(8, 4.2))
     x = np.arange(len(band_rows))
@@ -27,7 +27,6 @@ def plot_gain_by_band(band_rows: list[dict], title: str = "F1 by distance band (
 
 def plot_threshold_sweep(sweep_rows: list[dict], title: str = "fused F1 over the two confidence thresholds"):
     """Heat map of the fused F1 over (LiDAR threshold, camera threshold) from ``GainReport.sweep``."""
-    import matplotlib.pyplot as plt
 
     fused = [r for r in sweep_rows if r["system"] == "fused"]
     lidar_t = sorted({r["lidar_threshold"] for r in fused})

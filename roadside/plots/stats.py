@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import matplotlib.pyplot as plt
 import numpy as np
 
 from roadside.kitti.stats import DatasetStats
@@ -9,7 +10,6 @@ from roadside.kitti.stats import DatasetStats
 
 def plot_dataset_statistics(stats: DatasetStats):
     """Three panels: objects per frame, distance histogram, LiDAR points per object against distance."""
-    import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 3, figsize=(15, 4))
     ax = axes[0]

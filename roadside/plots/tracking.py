@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
+import matplotlib.pyplot as plt
 import numpy as np
 
 from roadside.plots.fusion import SYSTEM_COLORS
@@ -13,7 +14,6 @@ def plot_trajectories(tracks: Mapping[int, np.ndarray], truth: Mapping[str, np.n
                       title: str = "twin tracks (colour = id) over SUMO's trajectories (grey)"):
     """Bird's-eye view, world frame: each twin track ``(T, 3)`` rows ``(time_s, x, y)`` in its own colour
     with its id at its last point, over the ground truth's trajectories in grey. Returns the figure."""
-    import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(7.5, 7.5))
     for xy in truth.values():
@@ -38,7 +38,6 @@ def plot_tracking_metrics(summary_rows: list[dict], keys: tuple[str, ...] = ("ho
                           title: str = "tracking metrics per system (test sequences)"):
     """Grouped bars: each metric (percent) of ``lidar``, ``camera`` and ``fused`` (rows of
     ``TrackingReport.summary_rows``). Returns the figure."""
-    import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(8, 4.2))
     x = np.arange(len(keys))

@@ -40,11 +40,16 @@ def offscreen_context(width: int, height: int):
     """
     platform = os.environ["PYOPENGL_PLATFORM"]
     if platform == "egl":
-        from pyrender.platforms.egl import EGLPlatform, get_device_by_index
+        from pyrender.platforms.egl import EGLPlatform, get_device_by_index  # deferred: the platform in use only
 
         class _SharedDisplayEGL(EGLPlatform):
             def delete_context(self) -> None:
-                from OpenGL.EGL import EGL_NO_CONTEXT, EGL_NO_SURFACE, eglDestroyContext, eglMakeCurrent
+                from OpenGL.EGL import (  # EGL only here
+                    EGL_NO_CONTEXT,
+                    EGL_NO_SURFACE,
+                    eglDestroyContext,
+                    eglMakeCurrent,
+                )
 
                 if self._egl_display is not None and self._egl_context is not None:
                     eglMakeCurrent(self._egl_display, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT)
@@ -53,7 +58,7 @@ def offscreen_context(width: int, height: int):
 
         ctx = _SharedDisplayEGL(width, height, device=get_device_by_index(int(os.environ.get("EGL_DEVICE_ID", "0"))))
     elif platform == "osmesa":
-        from pyrender.platforms.osmesa import OSMesaPlatform
+        from pyrender.platforms.osmesa import OSMesaPlatform  # deferred: the platform in use only
 
         ctx = OSMesaPlatform(width, height)
     else:

@@ -47,7 +47,6 @@ class SensorSuite:
     """
 
     def __init__(self, profile: Profile, net_file: str | Path, seed: int):
-
         self.profile = profile
         self.world = build_world(net_file, profile.traffic, seed)
         self.cameras = CameraRenderer(self.world, profile.rig)

@@ -9,7 +9,7 @@ from pathlib import Path
 
 def sumo_home() -> Path:
     """The ``SUMO_HOME`` of the pinned ``eclipse-sumo`` package (also exported to the environment)."""
-    import sumo
+    import sumo  # deferred: only to locate SUMO_HOME
 
     home = Path(sumo.SUMO_HOME)
     os.environ.setdefault("SUMO_HOME", str(home))

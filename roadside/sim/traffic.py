@@ -83,7 +83,7 @@ class TrafficSimulation:
         self._open = False
 
     def __enter__(self) -> "TrafficSimulation":
-        import libsumo
+        import libsumo  # deferred: libsumo holds one simulation per process: loaded when one opens
 
         sumo_home()
         if not self.sumocfg.is_file():

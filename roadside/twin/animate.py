@@ -10,6 +10,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
+import imageio.v2 as imageio
+import matplotlib.pyplot as plt
 import numpy as np
 
 from roadside.atomic import write_with
@@ -41,7 +43,6 @@ def longest_run(scenarios: Sequence[int], times_s: Sequence[float], max_gap_s: f
 def render_frame(state: TwinState, background: BevBackground, size_px: int = 640,
                  truth_boxes: np.ndarray | None = None) -> np.ndarray:
     """``(H, W, 3)`` uint8 image of one twin frame (Fig. 5a's view)."""
-    import matplotlib.pyplot as plt
 
     dpi = 100
     fig, ax = plt.subplots(figsize=(size_px / dpi, size_px / dpi), dpi=dpi)
@@ -61,7 +62,6 @@ def animate_twin(path: str | Path, states: Sequence[TwinState], background: BevB
     Each frame lasts until the next one's ``time_s`` (the last as long as the one before; ``default_dt_s``
     without times). Raises ValueError when the frames span less than ``min_seconds`` of simulated time.
     """
-    import imageio.v2 as imageio
 
     if not states:
         raise ValueError("no states to animate")

@@ -18,7 +18,12 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.collections import PolyCollection
+from matplotlib.lines import Line2D
+from matplotlib.patches import Ellipse, Polygon
+from mpl_toolkits.mplot3d.art3d import Line3DCollection
 
 from roadside.atomic import write_with
 from roadside.detections.frames import CameraDetections, LidarDetections
@@ -86,7 +91,6 @@ class BevBackground:
 
     def draw(self, ax):
         """Draw the background and set the view's limits and aspect. Returns ``ax``."""
-        from matplotlib.patches import Polygon
 
         x0, y0 = self.centre_xy
         e = self.extent_m
@@ -129,8 +133,6 @@ def plot_twin_bev(ax, state: TwinState, background: BevBackground, truth_boxes: 
         truth_boxes: optional ``(G, 7)`` world-frame ground truth, drawn as thin white outlines.
         title: default :func:`count_title` and the frame id.
     """
-    from matplotlib.collections import PolyCollection
-    from matplotlib.lines import Line2D
 
     background.draw(ax)
     if truth_boxes is not None and len(truth_boxes):
@@ -186,7 +188,6 @@ def plot_lidar_3d(ax, points: np.ndarray, boxes_lidar: np.ndarray, extent_m: flo
     the road coloured by height, so vehicles and the static scene stand out. Points are subsampled to
     ``max_points`` with a seeded generator. ``ax`` must be a 3D axes.
     """
-    from mpl_toolkits.mplot3d.art3d import Line3DCollection
 
     pts = np.asarray(points)
     keep = (np.abs(pts[:, 0]) <= extent_m) & (np.abs(pts[:, 1]) <= extent_m)
@@ -220,7 +221,6 @@ def plot_lidar_3d(ax, points: np.ndarray, boxes_lidar: np.ndarray, extent_m: flo
 
 def save_figure(fig, path: str | Path, dpi: int = 130) -> Path:
     """Write a matplotlib figure as PNG atomically, close it, return the path."""
-    import matplotlib.pyplot as plt
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -239,7 +239,6 @@ def save_figure_5(out_dir: str | Path, state: TwinState, background: BevBackgrou
     :class:`~roadside.config.fusion.FusionConfig`); 5c the LiDAR boxes the twin kept, coloured by source
     (red matched, orange LiDAR-only), over the point cloud.
     """
-    import matplotlib.pyplot as plt
 
     out_dir = Path(out_dir)
     fig, ax = plt.subplots(figsize=(8, 8))
@@ -285,7 +284,6 @@ def plot_case(ax, image: np.ndarray, case, detections, calib, geometry: SensorGe
     """One Fig. 6 panel: a crop of image K around the case's object, circled in red, with either the
     camera's 2D detections (``show="camera"``, green) or the LiDAR's detections projected into the image
     (``show="lidar"``: red cuboid edges and centres, Eqs. 6, 5)."""
-    from matplotlib.patches import Ellipse
 
     if show not in ("camera", "lidar"):
         raise ValueError(f"show must be 'camera' or 'lidar', got {show!r}")
@@ -319,7 +317,6 @@ def save_figure_6(path: str | Path, cases: dict, images, detections: Sequence, c
     (a) the 3D detector misses, (b) the 2D detector recovers it; (c) the 2D detector misses, (d) the
     projected 3D result recovers it. ``images(frame_index, camera)`` returns the image. A kind with no
     case gets an empty panel saying so."""
-    import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(2, 2, figsize=(11, 8.6))
     rows = [("lidar_miss", ("lidar", "(a) 3D detection misses it"), ("camera", "(b) 2D detection recovers it")),
