@@ -1,4 +1,8 @@
-"""Command line: ``python -m roadside <command>``; thin faces over the package's functions."""
+"""Command line: ``python -m roadside <command>``; thin faces over the package's functions.
+
+Each command imports what it runs inside its function, on purpose: ``--help`` or ``simulate`` should not
+load torch and ultralytics (the one module the layering test lets defer its ``roadside`` imports).
+"""
 
 from __future__ import annotations
 

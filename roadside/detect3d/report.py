@@ -241,7 +241,7 @@ def table5_rows(paper_profile: Profile, cpu_profile: Profile, cpu_runs: dict | N
     """Table 5 (hyper-parameters) from the configs beside the paper's values (``roadside.paper.TABLE_5``).
 
     Columns: the paper's value, ours under the ``paper`` profile (its Table 5 setting), and under the
-    ``cpu`` profile for each PointPillars variant (time budgets; ``cpu_runs``, name -> ``TrainResult``,
+    ``cpu`` profile for each PointPillars variant (step budgets; ``cpu_runs``, name -> ``TrainResult``,
     adds the epochs and steps the budget held) and for the camera detector.
     """
 
