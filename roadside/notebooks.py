@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+import time
 from pathlib import Path
 
 from roadside.config import load_profile
@@ -20,6 +22,7 @@ def run_notebooks(profile: str, out_dir: str | Path, results_dir: str | Path | N
     Each notebook gets the parameters ``profile`` and ``results_dir`` (where its tables, figures
     and metrics go; empty: ``build/results-<profile>``); the executed copy goes to ``out_dir``.
     Returns the executed notebooks' paths. A failing cell raises papermill's error, naming the notebook.
+    Each notebook's time is printed when it ends, and on a terminal a bar follows its cells.
     The profile is loaded here first, so an unknown or invalid one raises ``ConfigError`` (naming the
     file) before any kernel starts or ``out_dir`` is made.
     """
@@ -34,7 +37,9 @@ def run_notebooks(profile: str, out_dir: str | Path, results_dir: str | Path | N
             continue
         target = out_dir / nb.name
         print(f"papermill {nb.name} (profile={profile}) -> {target}", flush=True)
-        papermill.execute_notebook(str(nb), str(target), parameters={"profile": profile, "results_dir": str(results_dir or "")}, cwd=str(nb.parent),
-                                   kernel_name="python3", progress_bar=False)
+        t0 = time.perf_counter()
+        papermill.execute_notebook(str(nb), str(target), parameters={"profile": profile, "results_dir": str(results_dir or "")},
+                                   cwd=str(nb.parent), kernel_name="python3", progress_bar=sys.stderr.isatty())
+        print(f"  {nb.name} done in {time.perf_counter() - t0:.0f} s", flush=True)
         done.append(target)
     return done
