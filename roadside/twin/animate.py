@@ -2,7 +2,9 @@
 
 Frames are drawn with :func:`roadside.twin.views.plot_twin_bev` over the same fixed background and
 written with imageio; each frame is shown for the simulated time until the next one, so the GIF
-plays in real time. :func:`longest_run` picks the consecutive frames to animate.
+plays in real time. :func:`longest_run` picks the consecutive frames to animate. Tracked states
+(:mod:`roadside.track`) are drawn with each track's id and a short trail of its last seconds
+(:func:`track_trails`).
 """
 
 from __future__ import annotations
@@ -40,14 +42,37 @@ def longest_run(scenarios: Sequence[int], times_s: Sequence[float], max_gap_s: f
     return best
 
 
+def track_trails(states: Sequence[TwinState], trail_s: float = 3.0) -> list[dict[int, np.ndarray]]:
+    """Per frame, ``track id -> (k, 2)`` world ``(x, y)`` of that track over the last ``trail_s`` seconds
+    (this frame's position last); empty dicts for untracked states.
+
+    >>> s = [TwinState.empty(str(i), 0.5 * i) for i in range(3)]
+    >>> track_trails(s)
+    [{}, {}, {}]
+    """
+    history: dict[int, list[tuple[float, float, float]]] = {}
+    out = []
+    for s in states:
+        tracked = s.track_status != ""
+        for tid, (x, y) in zip(s.track_id[tracked], s.boxes[tracked, :2]):
+            history.setdefault(int(tid), []).append((s.time_s, x, y))
+        now = {int(tid) for tid in s.track_id[tracked]}
+        out.append({tid: np.array([(x, y) for ts, x, y in rows if s.time_s - ts <= trail_s])
+                    for tid, rows in history.items() if tid in now})
+    return out
+
+
 def render_frame(state: TwinState, background: BevBackground, size_px: int = 640,
-                 truth_boxes: np.ndarray | None = None) -> np.ndarray:
-    """``(H, W, 3)`` uint8 image of one twin frame (Fig. 5a's view)."""
+                 truth_boxes: np.ndarray | None = None, trails: dict[int, np.ndarray] | None = None) -> np.ndarray:
+    """``(H, W, 3)`` uint8 image of one twin frame (Fig. 5a's view), with track ids and trails when given."""
 
     dpi = 100
     fig, ax = plt.subplots(figsize=(size_px / dpi, size_px / dpi), dpi=dpi)
     t = "" if np.isnan(state.time_s) else f" t = {state.time_s:.1f} s"
     plot_twin_bev(ax, state, background, truth_boxes, title=f"frame {state.frame_id}{t}\n{count_title(state)}")
+    for tid, xy in (trails or {}).items():
+        ax.plot(xy[:, 0], xy[:, 1], color="white", lw=1.0, alpha=0.8, zorder=6)
+        ax.text(xy[-1, 0] + 1.0, xy[-1, 1] + 1.0, str(tid), color="white", fontsize=6, zorder=7)
     fig.tight_layout()
     fig.canvas.draw()
     rgb = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
@@ -56,11 +81,13 @@ def render_frame(state: TwinState, background: BevBackground, size_px: int = 640
 
 
 def animate_twin(path: str | Path, states: Sequence[TwinState], background: BevBackground, min_seconds: float = 10.0,
-                 size_px: int = 640, truths: Sequence[np.ndarray] | None = None, default_dt_s: float = 1.0) -> Path:
+                 size_px: int = 640, truths: Sequence[np.ndarray] | None = None, default_dt_s: float = 1.0,
+                 trail_s: float = 3.0) -> Path:
     """Write an animated GIF of ``states`` (consecutive frames of one scenario) and return its path.
 
     Each frame lasts until the next one's ``time_s`` (the last as long as the one before; ``default_dt_s``
-    without times). Raises ValueError when the frames span less than ``min_seconds`` of simulated time.
+    without times). Tracked states show each track's id and its trail over the last ``trail_s`` seconds.
+    Raises ValueError when the frames span less than ``min_seconds`` of simulated time.
     """
 
     if not states:
@@ -75,7 +102,9 @@ def animate_twin(path: str | Path, states: Sequence[TwinState], background: BevB
     span = float(times[-1] - times[0] + dt[-1])
     if span < min_seconds:
         raise ValueError(f"{len(states)} frames cover {span:.1f} s of simulated time, less than {min_seconds:g} s")
-    frames = [render_frame(s, background, size_px, None if truths is None else truths[i]) for i, s in enumerate(states)]
+    trails = track_trails(states, trail_s)
+    frames = [render_frame(s, background, size_px, None if truths is None else truths[i], trails[i])
+              for i, s in enumerate(states)]
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     write_with(path, lambda tmp: imageio.mimsave(tmp, frames, format="GIF", duration=[float(d) * 1000 for d in dt],
