@@ -1,6 +1,7 @@
 """A real sequence for the traffic measures: one 20 s test sequence of a busy scenario (SUMO's own fcd and E2
 outputs, recorded once per session, about 30 s), and SUMO's vehicles as a perfect tracker's states on it."""
 
+import json
 from dataclasses import dataclass, replace
 
 import pytest
@@ -9,7 +10,6 @@ from roadside.config import load_profile
 from roadside.dataset.sequences import simulate_sequences
 from roadside.sim.outputs import read_e2, read_fcd
 from roadside.traffic.lanes import RoadMap
-from roadside.traffic.report import sequence_rows
 from roadside.traffic.vehicles import perfect_states, vtype_sizes
 
 
@@ -34,8 +34,9 @@ def recorded(tmp_path_factory):
                 sequences=replace(p.sequences, val_sequences=0, test_sequences=1, duration_s=20.0, warmup_s=40.0))
     root = tmp_path_factory.mktemp("traffic") / "seq"
     simulate_sequences(p, root, workers=1, progress=False)
-    step, rows = sequence_rows(root)
-    (scenario, row), = rows.items()
+    index = json.loads((root / "sequences.json").read_text())
+    step, (row,) = index["step_length_s"], index["sequences"]
+    scenario = row["scenario"]
     fcd = read_fcd(root / row["sumo_outputs"]["fcd"])
     sizes = vtype_sizes(root / "sumo" / f"{row['name']}.rou.xml")
     times = [round(row["first_time_s"] + j / row["rate_hz"], 6) for j in range(row["frames"])]
