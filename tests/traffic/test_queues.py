@@ -1,0 +1,105 @@
+"""Queues: E2's jam rule on hand-made queues (gaps, moving vehicles, clipping, order), the halting timer,
+empty inputs, SUMO's E2 read at the frames' times, and the perfect tracker's queues matching E2's."""
+
+import numpy as np
+import pytest
+
+from roadside.detections.state import TwinState
+from roadside.traffic.lanes import RoadMap
+from roadside.traffic.movements import APPROACHES
+from roadside.traffic.queues import QueueSeries, lane_jam, sumo_queues, twin_queues
+
+L5 = np.full(5, 5.0)
+
+
+def test_jam_rule_on_hand_made_queues():
+    assert lane_jam(np.zeros(0), np.zeros(0), np.zeros(0, bool), 100.0) == (0.0, 0)
+    assert lane_jam(np.array([0.5]), np.array([4.0]), np.array([True]), 100.0) == (4.0, 1)
+    assert lane_jam(np.array([0.5]), np.array([4.0]), np.array([False]), 100.0) == (0.0, 0)
+    # five cars 2 m apart from the stop line: one jam of 5, front of the first to rear of the last
+    fronts = np.array([0.0, 7.0, 14.0, 21.0, 28.0])
+    assert lane_jam(fronts, L5, np.ones(5, bool), 100.0) == (33.0, 5)
+    # the order of the input does not matter
+    perm = np.array([3, 0, 4, 1, 2])
+    assert lane_jam(fronts[perm], L5, np.ones(5, bool), 100.0) == (33.0, 5)
+    # a gap under 10 m joins, over 10 m splits (the longer part is the lane's jam)
+    assert lane_jam(np.array([0.0, 14.9]), L5[:2], np.ones(2, bool), 100.0) == (19.9, 2)
+    assert lane_jam(np.array([0.0, 15.1, 22.1]), L5[:3], np.ones(3, bool), 100.0) == pytest.approx((12.0, 2))
+    # a moving vehicle in the queue ends the jam
+    jammed = np.array([True, True, False, True, True])
+    assert lane_jam(fronts, L5, jammed, 100.0) == (12.0, 2)
+    # a queue that does not reach the stop line is measured from its first vehicle's front
+    assert lane_jam(fronts + 3.0, L5, np.ones(5, bool), 100.0) == (33.0, 5)
+    # the part of a vehicle before the lane's start is not on the lane
+    assert lane_jam(np.array([0.0, 7.0]), L5[:2], np.ones(2, bool), 10.0) == (10.0, 2)
+
+
+def _state(t, rows):
+    """A tracked state of ``rows`` ``(track id, x, y, vx, vy, length)``, all confirmed, heading south."""
+    rows = np.asarray(rows, dtype=np.float64).reshape(-1, 6)
+    n = len(rows)
+    boxes = np.zeros((n, 7))
+    boxes[:, :2], boxes[:, 3], boxes[:, 4], boxes[:, 5], boxes[:, 6] = rows[:, 1:3], rows[:, 5], 1.8, 1.5, -np.pi / 2
+    return TwinState(f"{int(t * 10):06d}", t, np.arange(n), np.full(n, "Car"), np.full(n, "matched"), boxes,
+                     np.ones(n), np.ones(n), np.ones(n), np.full(n, -1), np.full((n, 4), np.nan), np.full(n, -1),
+                     np.full(n, -1), track_id=rows[:, 0].astype(np.int64), velocity=rows[:, 3:5], age=np.zeros(n),
+                     track_status=np.full(n, "confirmed", dtype="<U10"))
+
+
+@pytest.fixture(scope="module")
+def road(net_file):
+    return RoadMap(net_file)
+
+
+def _stop_line(road, arm="N"):
+    lane = road.net.getLane(road.approach_lanes(arm)[-1])
+    return np.array(lane.getShape()[-1])
+
+
+def test_halting_timer_and_first_frame_credit(road):
+    x, y = _stop_line(road)
+    centre_y = y + 0.5 + 2.25  # front bumper 0.5 m before the stop line, 4.5 m car heading south
+    # frame 0..4 the car moves, then stands: jammed after halting 10 frames (1 s at 10 Hz)
+    speeds = [5.0] * 5 + [0.0] * 15
+    states = [_state(40.0 + 0.1 * k, [(7, x, centre_y, 0.0, -v, 4.5)]) for k, v in enumerate(speeds)]
+    metres, vehicles = twin_queues(states, road)
+    n = APPROACHES.index("N")
+    assert metres.shape == (20, 4) and vehicles.shape == (20, 4)
+    assert vehicles[:, n].tolist() == [0.0] * 14 + [1.0] * 6
+    assert metres[14, n] == pytest.approx(4.5) and (metres[:, [1, 2, 3]] == 0).all()
+    # standing in the sequence's first frame: its halt began before, it counts at once
+    metres, vehicles = twin_queues(states[5:], road)
+    assert vehicles[:, n].tolist() == [1.0] * 15
+    # a tentative track is not the twin; a track without velocity is not halting
+    tentative = [TwinState(**{**s.__dict__, "track_status": np.array(["tentative"])}) for s in states[5:]]
+    assert twin_queues(tentative, road)[1].sum() == 0
+    no_vel = [TwinState(**{**s.__dict__, "velocity": np.full((1, 2), np.nan)}) for s in states[5:]]
+    assert twin_queues(no_vel, road)[1].sum() == 0
+
+
+def test_empty_inputs(road, recorded):
+    m, v = twin_queues([], road)
+    assert m.shape == (0, 4) and v.shape == (0, 4)
+    m, v = twin_queues([TwinState.empty("0", 40.05), TwinState.empty("1", 40.15)], road)
+    assert (m == 0).all() and m.shape == (2, 4)
+    q = QueueSeries.empty()
+    assert np.isnan(q.mae_m) and np.isnan(q.mae_veh) and len(QueueSeries.concat([]).time_s) == 0
+    m, v = sumo_queues(recorded.e2, {a: road.approach_lanes(a) for a in APPROACHES}, [])
+    assert m.shape == (0, 4)
+    m, v = sumo_queues(recorded.e2, {"N": ["no_such_lane"]}, [40.0, 40.033])
+    assert np.isnan(m).all() and np.isnan(v).all()
+
+
+@pytest.mark.slow
+def test_perfect_tracker_queues_match_e2(recorded):
+    r = recorded
+    lanes = {a: r.road.approach_lanes(a) for a in APPROACHES}
+    times = np.array(r.times) - r.step
+    sm, sv = sumo_queues(r.e2, lanes, times)
+    tm, tv = twin_queues(r.states, r.road)
+    assert not np.isnan(sm).any() and sm.max() > 30 and sv.max() >= 5  # real queues to measure
+    q = QueueSeries(times, tm, sm, tv, sv)
+    # E2 samples every 0.05 s step and keeps an interval's maximum; the twin has the 10 Hz frames: they
+    # agree but for the odd vehicle that joins or creeps between two frames
+    assert q.mae_m < 0.5 and q.mae_veh < 0.1, (q.mae_m, q.mae_veh)
+    assert np.median(np.abs(tm - sm)) < 1e-3 and np.mean(np.abs(tv - sv) == 0) > 0.95
