@@ -1,0 +1,67 @@
+"""traffic.json end to end on the recorded sequence: the perfect tracker agrees with SUMO on every measure,
+a noisy twin does not, the tables have their rows, and empty inputs give zeros and nulls, not exceptions."""
+
+import json
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from roadside.detections.state import TwinState
+from roadside.traffic.report import measure_traffic, scenarios_of, write_traffic
+
+
+def test_scenarios_of():
+    truths = [[SimpleNamespace(scenario=10003)] * 2, []]
+    assert scenarios_of(truths) == [10003, -1] and scenarios_of([]) == []
+
+
+@pytest.mark.slow
+def test_perfect_tracker_agrees_with_sumo(recorded, tmp_path):
+    r = recorded
+    report = measure_traffic([r.states], r.root, [r.scenario])
+    d = json.loads(write_traffic(report, tmp_path / "traffic.json").read_text())
+    mc = d["movement_counts"]
+    assert mc["twin"] == mc["sumo"] and mc["overall_ape_pct"] == 0.0 and mc["total_sumo"] >= 10
+    assert d["flows_vph"]["twin"] == d["flows_vph"]["sumo"]
+    assert mc["total_sumo"] * 3600 / 20.0 == pytest.approx(sum(v for a in d["flows_vph"]["sumo"].values()
+                                                               for v in a.values()))
+    assert d["queue_length_mae_m"] < 0.5 and d["queue_length_mae_veh"] < 0.1
+    assert d["speed_rmse_mps"] == pytest.approx(0.0, abs=1e-6) and d["speed_pairs"] > 1000
+    assert d["stops"]["twin_per_vehicle"] == d["stops"]["sumo_per_vehicle"]
+    assert d["num_frames"] == 200 and d["duration_s"] == pytest.approx(20.0) and d["scenarios"] == [r.scenario]
+    assert len(report.movement_rows()) == 16 and len(report.queue_rows()) == 4 and len(report.speed_rows()) == 4
+    # the states' order within a sequence does not matter
+    again = measure_traffic([r.states[::-1]], r.root, [r.scenario])
+    assert again.to_dict()["queue_length_mae_m"] == d["queue_length_mae_m"]
+
+
+@pytest.mark.slow
+def test_a_noisy_twin_shows_errors(recorded):
+    r = recorded
+    rng = np.random.default_rng(0)
+    noisy = []
+    for s in r.states:
+        boxes = s.boxes.copy()
+        boxes[:, :2] += rng.normal(0, 0.5, (len(s), 2))
+        vel = s.velocity + rng.normal(0, 0.8, (len(s), 2))
+        noisy.append(TwinState(**{**s.__dict__, "boxes": boxes, "velocity": vel}))
+    d = measure_traffic([noisy], r.root, [r.scenario]).to_dict()
+    assert 0.3 < d["speed_rmse_mps"] < 2.0
+    assert d["queue_length_mae_m"] > 0.5 and d["stops"]["twin_stops"] > d["stops"]["sumo_stops"]
+
+
+@pytest.mark.slow
+def test_empty_inputs(recorded, tmp_path):
+    r = recorded
+    for states, scenarios in (([], []), ([[]], [r.scenario]), ([[TwinState.empty("0", r.times[0])]], [r.scenario])):
+        report = measure_traffic(states, r.root, scenarios)
+        d = json.loads(write_traffic(report, tmp_path / "t.json").read_text())
+        assert d["movement_counts"]["total_twin"] == 0
+        assert d["speed_rmse_mps"] is None and d["stops"]["twin_per_vehicle"] is None
+        assert len(report.movement_rows()) == 16 and len(report.queue_rows()) == 4
+    assert d["num_frames"] == 1 and d["queue_length_mae_m"] is not None  # one empty frame: SUMO's queues are the error
+    with pytest.raises(ValueError, match="scenarios"):
+        measure_traffic([[]], r.root, [])
+    with pytest.raises(ValueError, match="no sequence of scenario 7"):
+        measure_traffic([r.states[:2]], r.root, [7])
