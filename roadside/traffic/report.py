@@ -64,6 +64,19 @@ class TrafficReport:
     def all_queues(self) -> QueueSeries:
         return QueueSeries.concat(self.queues)
 
+    def sequence_queues(self, k: int = 0) -> QueueSeries:
+        """The queues of the ``k``-th sequence measured (an empty series when there is none)."""
+        return self.queues[k] if 0 <= k < len(self.queues) else QueueSeries.empty()
+
+    def summary_rows(self) -> list[dict]:
+        """One row of headline numbers: sequences, frames, movement APE, queue MAE, speed RMSE, stops."""
+        s = self.speeds
+        return [{"sequences": len(self.scenarios), "frames": self.num_frames, "duration_s": self.movements.duration_s,
+                 "movements_twin": int(self.movements.twin.sum()), "movements_sumo": int(self.movements.sumo.sum()),
+                 "overall_ape_pct": self.movements.overall_ape, "queue_mae_m": self.all_queues.mae_m,
+                 "queue_mae_veh": self.all_queues.mae_veh, "speed_rmse_mps": s.rmse_mps,
+                 "stops_per_veh_twin": s.twin_stops_per_vehicle, "stops_per_veh_sumo": s.sumo_stops_per_vehicle}]
+
     def movement_rows(self) -> list[dict]:
         """One row per approach and movement: counts, flows (veh/h), APE (percent)."""
         return self.movements.rows()

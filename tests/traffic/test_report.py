@@ -31,6 +31,8 @@ def test_perfect_tracker_agrees_with_sumo(recorded, tmp_path):
     assert d["stops"]["twin_per_vehicle"] == d["stops"]["sumo_per_vehicle"]
     assert d["num_frames"] == 200 and d["duration_s"] == pytest.approx(20.0) and d["scenarios"] == [r.scenario]
     assert len(report.movement_rows()) == 16 and len(report.queue_rows()) == 4 and len(report.speed_rows()) == 4
+    (row,) = report.summary_rows()
+    assert row["overall_ape_pct"] == 0.0 and row["frames"] == 200 and len(report.sequence_queues(0).time_s) == 200
     # the states' order within a sequence does not matter
     again = measure_traffic([r.states[::-1]], r.root, [r.scenario])
     assert again.to_dict()["queue_length_mae_m"] == d["queue_length_mae_m"]
@@ -60,6 +62,7 @@ def test_empty_inputs(recorded, tmp_path):
         assert d["movement_counts"]["total_twin"] == 0
         assert d["speed_rmse_mps"] is None and d["stops"]["twin_per_vehicle"] is None
         assert len(report.movement_rows()) == 16 and len(report.queue_rows()) == 4
+        assert len(report.summary_rows()) == 1 and report.sequence_queues(5).time_s.size == 0
     assert d["num_frames"] == 1 and d["queue_length_mae_m"] is not None  # one empty frame: SUMO's queues are the error
     with pytest.raises(ValueError, match="scenarios"):
         measure_traffic([[]], r.root, [])
