@@ -68,3 +68,25 @@ def test_empty_inputs(recorded, tmp_path):
         measure_traffic([[]], r.root, [])
     with pytest.raises(ValueError, match="no sequence of scenario 7"):
         measure_traffic([r.states[:2]], r.root, [7])
+
+
+@pytest.mark.slow
+def test_the_real_tracker_on_clean_detections(recorded):
+    """The tracker (roadside.track) over every SUMO vehicle detected in every frame without noise: what the
+    measures charge to tracking alone (start-up of tentative tracks, velocity lag), not to detection."""
+    from roadside.config import load_profile
+    from roadside.fusion.sensors import SensorGeometry
+    from roadside.kitti.dataset import KittiDataset
+    from roadside.track.tracker import track_states
+
+    r, cfg = recorded, load_profile("smoke")
+    geometry = SensorGeometry.of(KittiDataset(r.root).calib(r.row["first_frame"]), cfg.rig)
+    untracked = [TwinState(s.frame_id, s.time_s, s.ids, s.types, s.sources, s.boxes, s.scores, s.lidar_scores,
+                           s.camera_scores, s.cameras, s.bbox, s.lidar_index, s.camera_index) for s in r.states]
+    tracked = track_states(untracked, cfg.track, geometry)
+    d = measure_traffic([tracked], r.root, [r.scenario]).to_dict()
+    mc = d["movement_counts"]
+    assert abs(mc["total_twin"] - mc["total_sumo"]) <= 2 and mc["overall_ape_pct"] <= 20.0
+    assert 0.0 < d["speed_rmse_mps"] < 1.0 and d["speed_pairs"] > 0.9 * measure_traffic(
+        [r.states], r.root, [r.scenario]).to_dict()["speed_pairs"]
+    assert d["queue_length_mae_m"] < 5.0 and d["queue_length_mae_veh"] < 1.0
