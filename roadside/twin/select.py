@@ -18,6 +18,7 @@ Ties go to the first row of the grid (the grid's order is the config's).
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -89,7 +90,7 @@ def choose_operating_points(truths: Sequence[FrameTruth], detections: Sequence[F
     chosen = {}
     for system in SYSTEMS:
         index = [i for i, r in enumerate(rows) if r["system"] == system]
-        best = max(index, key=lambda i: (rows[i]["f1"] if rows[i]["f1"] == rows[i]["f1"] else -1.0, -i))
+        best = max(index, key=lambda i: (-1.0 if math.isnan(rows[i]["f1"]) else rows[i]["f1"], -i))  # NaN: no detection
         rows[best]["chosen"] = True
         chosen[system] = configs[best]
     return OperatingPoints(configs=chosen, grid=tuple(rows), split=split)
