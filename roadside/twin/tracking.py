@@ -13,11 +13,15 @@ is not yet believed). They are scored against SUMO's vehicle ids in bird's-eye v
 object no sensor saw is ignored. ``twin_f1`` is the per-frame F1 of those tracks (centre within
 2 m), beside ``detection_f1``, the same F1 of the system's untracked detections, so what tracking
 adds is read off one line. Unmatched outputs beyond the last distance band are not scored (the
-gain's rule). ``ms_per_frame`` is the tracker's median time per frame.
+gain's rule). ``recall_queued`` / ``recall_isolated``: the share of the counted vehicles standing in a
+queue (another vehicle's centre within :data:`~roadside.twin.gain.QUEUE_RADIUS_M`) or not that the
+twin holds, frame by frame (where the LiDAR on a 3.17 m pole loses vehicles and memory should pay).
+``ms_per_frame`` is the tracker's median time per frame.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -36,7 +40,7 @@ from roadside.fusion.sensors import SensorGeometry
 from roadside.jsonio import json_ready, write_json
 from roadside.kitti.calib import Calib
 from roadside.track.tracker import Tracker
-from roadside.twin.gain import SYSTEMS, fuse_system, load_split, operating_point
+from roadside.twin.gain import QUEUE_RADIUS_M, SYSTEMS, fuse_system, load_split, operating_point
 from roadside.twin.truth import FrameTruth
 
 #: Track statuses that make up the twin (a tentative track is not yet believed).
@@ -59,6 +63,20 @@ def sequences_of(truths: Sequence[FrameTruth]) -> list[list[int]]:
     return [sorted(ix, key=lambda i: truths[i].time_s) for ix in groups.values()]
 
 
+def queued(truth: FrameTruth, radius_m: float = QUEUE_RADIUS_M) -> np.ndarray:
+    """``(G,)`` bool: another object's centre lies within ``radius_m`` (the fusion gain's crowding rule)."""
+    xy = np.asarray(truth.boxes, dtype=np.float64).reshape(-1, 7)[:, :2]
+    if not len(xy):
+        return np.zeros(0, dtype=bool)
+    gap = np.hypot(xy[:, None, 0] - xy[None, :, 0], xy[:, None, 1] - xy[None, :, 1]) + np.diag(np.full(len(xy), np.inf))
+    return (gap <= radius_m).any(axis=1)
+
+
+def only(frame: TrackFrame, keep: np.ndarray) -> TrackFrame:
+    """The frame with every ground-truth object outside ``keep`` ignored (for recall over a subset)."""
+    return dataclasses.replace(frame, gt_ignore=frame.gt_ignore | ~np.asarray(keep, dtype=bool))
+
+
 def twin_frame(state: TwinState, truth: FrameTruth, pole_xy, tracked: bool = True) -> TrackFrame:
     """The scored objects of one frame: the twin's tracks (or, untracked, every detection with id -1...)."""
     if tracked:
@@ -78,6 +96,8 @@ class TrackingReport:
     Attributes:
         results: ``system -> TrackingResult`` (TrackEval; ``by_band`` inside).
         twin_f1: ``system -> FrameF1`` of the twin's tracks; detection_f1: the same of the untracked states.
+        by_crowding: ``system -> {"recall_queued", "recall_isolated", "detection_recall_queued",
+            "detection_recall_isolated"}`` (percent) of the twin's tracks and of the untracked detections.
         ms_per_frame: ``system -> median`` milliseconds of one tracker update.
         configs: each system's fusion settings; track: the tracker's.
         states: ``system -> per sequence the tracked states``; truths: per sequence the ground truth.
@@ -86,6 +106,7 @@ class TrackingReport:
     results: dict[str, TrackingResult]
     twin_f1: dict[str, FrameF1]
     detection_f1: dict[str, FrameF1]
+    by_crowding: dict[str, dict[str, float]]
     ms_per_frame: dict[str, float]
     configs: dict[str, FusionConfig]
     track: TrackConfig
@@ -99,7 +120,7 @@ class TrackingReport:
         """One row per system: the headline metrics (percent), twin and detection F1, ms per frame."""
         return [{"system": s, **{k: getattr(self.results[s], k) for k in METRIC_KEYS},
                  "twin_f1": self.twin_f1[s].f1, "detection_f1": self.detection_f1[s].f1,
-                 "ms_per_frame": self.ms_per_frame[s]} for s in SYSTEMS]
+                 **self.by_crowding[s], "ms_per_frame": self.ms_per_frame[s]} for s in SYSTEMS]
 
     def band_rows(self) -> list[dict]:
         """One row per system and distance band with the headline metrics."""
@@ -117,7 +138,7 @@ class TrackingReport:
             out[s] = {**{k: getattr(r, k) for k in METRIC_KEYS},
                       "by_band": {b: {k: getattr(rb, k) for k in METRIC_KEYS} for b, rb in r.by_band.items()},
                       "twin_f1": self.twin_f1[s].f1, "detection_f1": self.detection_f1[s].f1,
-                      "ms_per_frame": self.ms_per_frame[s], "trackeval": r.to_dict(),
+                      "ms_per_frame": self.ms_per_frame[s], "by_crowding": self.by_crowding[s], "trackeval": r.to_dict(),
                       "twin_counts": self.twin_f1[s].to_dict()}
         return json_ready(out)
 
@@ -131,7 +152,8 @@ def measure_tracking(truths: Sequence[FrameTruth], detections: Sequence[FrameDet
         raise ValueError(f"{len(truths)} frames of ground truth, {len(detections)} of detections, {len(calibs)} calibrations")
     seqs = sequences_of(truths)
     limit = max(hi for _, hi in band_edges)
-    results, twin, det_f1, ms, kept = {}, {}, {}, {}, {}
+    results, twin, det_f1, ms, kept, crowd = {}, {}, {}, {}, {}, {}
+    queue = [queued(t) for t in truths]
     for system in SYSTEMS:
         per_seq, untracked, times, tracked_states = [], [], [], []
         for ix in tqdm(seqs, desc=f"track {system}", disable=not progress):
@@ -151,12 +173,19 @@ def measure_tracking(truths: Sequence[FrameTruth], detections: Sequence[FrameDet
             untracked.extend(raw)
             tracked_states.append(states)
         flat = [f for s in per_seq for f in s]
+        order = [i for ix in seqs for i in ix]
         results[system] = evaluate_tracking(per_seq, bands=band_edges)
         twin[system] = frame_f1(flat, max_distance_m=limit)
         det_f1[system] = frame_f1(untracked, max_distance_m=limit)
+        crowd[system] = {
+            f"{prefix}recall_{name}": frame_f1([only(f, sel(queue[i])) for f, i in zip(frames_of, order)],
+                                               max_distance_m=limit).recall
+            for prefix, frames_of in (("", flat), ("detection_", untracked))
+            for name, sel in (("queued", lambda q: q), ("isolated", lambda q: ~q))}
         ms[system] = float(np.median(times)) if times else float("nan")
         kept[system] = tracked_states
-    return TrackingReport(results=results, twin_f1=twin, detection_f1=det_f1, ms_per_frame=ms, configs=dict(configs),
+    return TrackingReport(results=results, twin_f1=twin, detection_f1=det_f1, by_crowding=crowd, ms_per_frame=ms,
+                          configs=dict(configs),
                           track=track, num_sequences=len(seqs), num_frames=len(truths), states=kept,
                           truths=tuple([truths[i] for i in ix] for ix in seqs))
 

@@ -15,6 +15,7 @@ from roadside.twin.tracking import (
     METRIC_KEYS,
     measure_tracking,
     measure_tracking_dataset,
+    queued,
     sequences_of,
     track_trajectories,
     truth_trajectories,
@@ -63,6 +64,10 @@ def test_each_system_is_tracked_and_scored(report):
         assert r.num_sequences == 2 and r.num_gt_ids > 0 and 0 <= r.hota <= 100
         assert set(r.by_band) == {"0-30m", "30-50m", "50-100m"}
         assert report.ms_per_frame[s] > 0
+        crowd = report.by_crowding[s]
+        assert set(crowd) == {"recall_queued", "recall_isolated", "detection_recall_queued",
+                              "detection_recall_isolated"}
+        assert all(0 <= v <= 100 for v in crowd.values())
     fused, lidar = report.results["fused"], report.results["lidar"]
     # pseudo detections are near the truth: the fused twin holds its vehicles with few id switches
     assert fused.hota > 50 and fused.idf1 > 50 and fused.id_switches < fused.num_gt_ids
@@ -100,3 +105,12 @@ def test_over_a_dataset_split(sequence_root, tmp_path):
     r = measure_tracking_dataset(sequence_root, tmp_path / "pred", "test", profile,
                                  dict.fromkeys(SYSTEMS, profile.fusion))
     assert r.num_sequences == 1 and r.to_dict()["split"] == "test"
+
+
+def test_queued_is_another_vehicle_within_8_m(report):
+    truth = report.truths[0][0]
+    q = queued(truth)
+    xy = truth.boxes[:, :2]
+    for i in range(len(xy)):
+        others = np.delete(np.hypot(*(xy - xy[i]).T), i)
+        assert q[i] == bool(len(others) and others.min() <= 8.0)
