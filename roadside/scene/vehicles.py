@@ -17,6 +17,7 @@ window bands. ``VehicleStates.color`` paints the body; everything else has a fix
 
 from __future__ import annotations
 
+import os
 import zlib
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
@@ -358,6 +359,7 @@ def vehicle_to_world(boxes: np.ndarray) -> np.ndarray:
 
 @lru_cache(maxsize=256)
 def _cached_samples(vclass: str, style: str, dims: tuple[float, float, float], n: int, seed: int):
+    os.environ.setdefault("OPEN3D_DISABLE_WEB_VISUALIZER", "true")  # no visualizer banner in notebooks
     import open3d as o3d  # local: only needed when samples are first drawn
 
     model = _cached_model(vclass, style, dims)

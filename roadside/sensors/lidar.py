@@ -21,10 +21,14 @@ Randomness comes only from the ``rng`` passed to :meth:`Lidar.scan`.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 import numpy as np
-import open3d as o3d
+
+# open3d would start its WebRTC visualizer (and print a banner) in every notebook that imports it
+os.environ.setdefault("OPEN3D_DISABLE_WEB_VISUALIZER", "true")
+import open3d as o3d  # noqa: E402
 
 from roadside.config import LidarConfig, RigConfig
 from roadside.geometry import box_corners, wrap_angle
