@@ -46,6 +46,8 @@ SOURCES = ("matched", "camera", "lidar")
 
 #: Track statuses (:mod:`roadside.track`); ``""`` is an untracked object.
 TRACK_STATUSES = ("tentative", "confirmed", "coasting", "")
+#: The statuses that make up the twin: its confirmed and coasting tracks (a tentative one is not yet believed).
+TWIN_STATUSES = ("confirmed", "coasting")
 
 #: The optional track columns and their per-object defaults (untracked).
 TRACK_COLUMNS = ("track_id", "velocity", "age", "track_status")

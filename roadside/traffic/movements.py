@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from roadside.detections.state import TwinState
+from roadside.detections.state import TWIN_STATUSES, TwinState
 from roadside.sim.network import ARMS
 from roadside.sim.outputs import Fcd
 from roadside.traffic.lanes import RoadMap, edge_role, lane_edge
@@ -34,8 +34,6 @@ from roadside.traffic.lanes import RoadMap, edge_role, lane_edge
 APPROACHES = tuple(ARMS)
 #: Movements, the columns of a count matrix.
 MOVEMENTS = ("left", "through", "right", "uturn")
-#: Track statuses that make up the twin (a tentative track is not yet believed; as in roadside.twin.tracking).
-TWIN_STATUSES = ("confirmed", "coasting")
 #: Below this speed (m/s) a track's heading is its box yaw, above it the direction of its velocity.
 HEADING_MIN_SPEED_MPS = 1.0
 

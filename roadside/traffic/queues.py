@@ -33,10 +33,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from roadside.detections.state import TwinState
+from roadside.detections.state import TWIN_STATUSES, TwinState
 from roadside.sim.outputs import E2Intervals
 from roadside.traffic.lanes import RoadMap
-from roadside.traffic.movements import APPROACHES, TWIN_STATUSES
+from roadside.traffic.movements import APPROACHES
 
 #: E2's defaults: halting below this speed (m/s), jammed after halting this long (s), jam gap (m).
 HALTING_SPEED_MPS = 1.39

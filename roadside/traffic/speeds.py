@@ -22,11 +22,11 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from roadside.detections.state import TwinState
+from roadside.detections.state import TWIN_STATUSES, TwinState
 from roadside.sim.outputs import Fcd
 from roadside.sim.traffic import sumo_output_time
 from roadside.traffic.lanes import RoadMap, edge_role, lane_edge
-from roadside.traffic.movements import APPROACHES, TWIN_STATUSES, front_points
+from roadside.traffic.movements import APPROACHES, front_points
 from roadside.traffic.queues import HALTING_SPEED_MPS
 from roadside.traffic.vehicles import fcd_boxes
 

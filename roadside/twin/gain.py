@@ -180,6 +180,15 @@ def match_frames(det_boxes: Sequence[np.ndarray], det_scores: Sequence[np.ndarra
 # --------------------------------------------------------------------------- scoring
 
 
+def queued(truth: FrameTruth, radius_m: float = QUEUE_RADIUS_M) -> np.ndarray:
+    """``(G,)`` bool: another object's centre lies within ``radius_m`` (the crowding rule of ``by_crowding``)."""
+    xy = np.asarray(truth.boxes, dtype=np.float64).reshape(-1, 7)[:, :2]
+    if not len(xy):
+        return np.zeros(0, dtype=bool)
+    gap = np.hypot(xy[:, None, 0] - xy[None, :, 0], xy[:, None, 1] - xy[None, :, 1]) + np.diag(np.full(len(xy), np.inf))
+    return (gap <= radius_m).any(axis=1)
+
+
 def _bands(band_edges: Sequence[tuple[float, float]]) -> list[tuple[str, float, float]]:
     return [(f"{lo:g}-{hi:g}m", float(lo), float(hi)) for lo, hi in band_edges]
 
@@ -228,10 +237,8 @@ def score_states(states: Sequence[TwinState], truths: Sequence[FrameTruth], rig:
         for v in VISIBILITY:
             sel = vis == v
             by_vis[v] += Counts(found=int((found & sel).sum()), num_gt=int(sel.sum()))
-        xy = truth.boxes[:, :2]
-        gap = np.hypot(xy[:, None, 0] - xy[None, :, 0], xy[:, None, 1] - xy[None, :, 1]) + np.diag(np.full(len(xy), np.inf))
-        queued = (gap <= QUEUE_RADIUS_M).any(axis=1) if len(xy) else np.zeros(0, dtype=bool)
-        for name, sel in (("isolated", ~queued), ("queued", queued)):
+        crowded = queued(truth)
+        for name, sel in (("isolated", ~crowded), ("queued", crowded)):
             sel = sel & counted
             by_crowd[name] += Counts(found=int((found & sel).sum()), num_gt=int(sel.sum()))
     return SystemScore(overall, by_band, by_vis, by_crowd)

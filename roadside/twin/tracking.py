@@ -34,17 +34,15 @@ from roadside.config import Profile, RigConfig, to_dict
 from roadside.config.fusion import FusionConfig
 from roadside.config.track import TrackConfig
 from roadside.detections.frames import FrameDetections
-from roadside.detections.state import TwinState
+from roadside.detections.state import TWIN_STATUSES, TwinState
 from roadside.evaluate.tracking import FrameF1, TrackFrame, TrackingResult, evaluate_tracking, frame_f1
 from roadside.fusion.sensors import SensorGeometry
 from roadside.jsonio import json_ready, write_json
 from roadside.kitti.calib import Calib
 from roadside.track.tracker import Tracker
-from roadside.twin.gain import QUEUE_RADIUS_M, SYSTEMS, fuse_system, load_split, operating_point
+from roadside.twin.gain import SYSTEMS, fuse_system, load_split, operating_point, queued
 from roadside.twin.truth import FrameTruth
 
-#: Track statuses that make up the twin (a tentative track is not yet believed).
-TWIN_STATUSES = ("confirmed", "coasting")
 #: The keys of each system in ``tracking.json`` (and of each of its bands).
 METRIC_KEYS = ("hota", "deta", "assa", "mota", "motp", "idf1", "id_switches", "fragmentations")
 
@@ -61,15 +59,6 @@ def sequences_of(truths: Sequence[FrameTruth]) -> list[list[int]]:
     for i, t in enumerate(truths):
         groups.setdefault(int(t.scenario), []).append(i)
     return [sorted(ix, key=lambda i: truths[i].time_s) for ix in groups.values()]
-
-
-def queued(truth: FrameTruth, radius_m: float = QUEUE_RADIUS_M) -> np.ndarray:
-    """``(G,)`` bool: another object's centre lies within ``radius_m`` (the fusion gain's crowding rule)."""
-    xy = np.asarray(truth.boxes, dtype=np.float64).reshape(-1, 7)[:, :2]
-    if not len(xy):
-        return np.zeros(0, dtype=bool)
-    gap = np.hypot(xy[:, None, 0] - xy[None, :, 0], xy[:, None, 1] - xy[None, :, 1]) + np.diag(np.full(len(xy), np.inf))
-    return (gap <= radius_m).any(axis=1)
 
 
 def only(frame: TrackFrame, keep: np.ndarray) -> TrackFrame:

@@ -9,13 +9,12 @@ from roadside.config import RigConfig, load_profile
 from roadside.config.fusion import FusionConfig
 from roadside.kitti.dataset import KittiDataset
 from roadside.plots.tracking import plot_tracking_metrics, plot_trajectories
-from roadside.twin.gain import SYSTEMS
+from roadside.twin.gain import SYSTEMS, queued
 from roadside.twin.synthetic import pseudo_detections, write_synthetic_dataset
 from roadside.twin.tracking import (
     METRIC_KEYS,
     measure_tracking,
     measure_tracking_dataset,
-    queued,
     sequences_of,
     track_trajectories,
     truth_trajectories,
