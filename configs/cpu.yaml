@@ -53,14 +53,24 @@ fusion:
 # PointPillars: budgets in optimiser steps, so make reproduce plans the same run on any machine. The
 # numbers are the plans of the committed run (then timed: 50 and 25 minutes here), so its weights and
 # results reproduce: roadside360 3,275 steps (~17 epochs); the paper variant 157 (under one epoch, 0.16 m
-# pillars cost 5-9 s a step on one core), which is why its Table 4 row says nothing yet (issue 11).
+# pillars cost 3.5-9 s a step on one core), which is why its Table 4 row says little (issue 11). The
+# z-fixed variant gets the paper's budget (so the two differ in the z floor alone), the 100 m variant
+# roadside360's (same grid, same cost a step: 1.7-2.1 s here).
 detect3d:
+  trained: [roadside360, paper, paper_zfixed, range100]   # what the training stage trains and Table 4 shows
   train:
     threads: 1            # beside another job, 2 torch threads wait on each other: 7 s a step, against 1.3 s on 1
     epochs: 40
     steps:                # optimiser steps (batch 4): the same plan on any machine; what the committed run got
       roadside360: 3275
       paper: 157
+      paper_zfixed: 157
+      range100: 3275
+# Tracker: the val grid (roadside.config.track.TrackSelectConfig) also searches the duplicate radius,
+# argued before (below the 3.2 m lane spacing) and now chosen on the val sequences with the rest.
+track:
+  select:
+    duplicate_radius_m: [1.5, 2.5]
 # Condition test sets (python -m roadside simulate-conditions, make study-conditions): the first 25 frames of
 # both test scenarios, recorded once and written under each condition (9 x 50 frames, ~0.3 GB).
 conditions:

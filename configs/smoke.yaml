@@ -35,6 +35,7 @@ fusion:
     sweep_thresholds: [0.3, 0.5, 0.7]   # a 3 x 3 sweep keeps the smoke notebooks fast
 # PointPillars: a couple of steps on a few frames, to exercise the path end to end (not a result).
 detect3d:
+  trained: [roadside360, paper, paper_zfixed, range100]   # every variant, to run notebook 04's path (not a result)
   train:
     epochs: 2
     batch_size: 2

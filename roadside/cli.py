@@ -7,6 +7,7 @@ load torch and ultralytics (the one module the layering test lets defer its ``ro
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import sys
 from pathlib import Path
@@ -277,8 +278,10 @@ def _train3d(args: argparse.Namespace) -> int:
     from roadside.detect3d.train import default_run_dir, train
 
     profile = load_profile(args.profile)
-    if args.threads:
+    if args.threads:  # the budget sets torch's threads for the run: --threads replaces it (not part of a run's key)
         torch.set_num_threads(args.threads)
+        train_cfg = dataclasses.replace(profile.detect3d.train, threads=args.threads)
+        profile = dataclasses.replace(profile, detect3d=dataclasses.replace(profile.detect3d, train=train_cfg))
     data = _dataset(args, profile)
     run = Path(args.run) if args.run else default_run_dir(profile, args.variant, data)
     result = train(profile, args.variant, data, run, device=args.device, progress=not args.no_progress,
@@ -363,9 +366,10 @@ def _explore_states(args: argparse.Namespace, profile):
         data = _sequence_set(args, profile)
         return (data, pseudo_sequence_states(data, profile, "test", args.sequence, args.pseudo_seed), None,
                 f"GT-derived pseudo-detections (seed {args.pseudo_seed}), fused and tracked: a preview, not a result")
-    from roadside.pipeline import tracked_sequences
+    from roadside.pipeline import tracked_twin
 
-    data, report = tracked_sequences(profile)
+    twin = tracked_twin(profile)
+    data, report = twin.sequences, twin.report
     return (data, report.states[args.system][args.sequence], report.truths[args.sequence],
             f"{args.system} twin of YOLO + PointPillars, tracked ({profile.name} profile)")
 

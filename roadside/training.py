@@ -1,8 +1,9 @@
 """The training stage of ``make reproduce``: every detector the notebooks use, trained before they run.
 
 Two lanes share the machine: the **camera lane** trains the profile's YOLO detector and then the
-Table 3 models (``detect2d.compare``); the **LiDAR lane** trains PointPillars' ``roadside360`` and
-then its ``paper`` variant. On a 2-core CPU each lane gets one core and they run side by side:
+Table 3 models (``detect2d.compare``); the **LiDAR lane** trains the PointPillars variants the profile
+names in ``detect3d.trained`` (``roadside360`` first, then the ``paper`` variant and, under ``cpu``, the
+z-fixed and 100 m variants). On a 2-core CPU each lane gets one core and they run side by side:
 neither network keeps two threads busy (two torch threads beside another job wait on each other at
 every op), so two one-thread lanes finish the stage in about the time of the longer lane instead of
 the sum of both. Every run is keyed by its configuration and data (``detect2d.train.profile_run_dir``,
@@ -32,8 +33,6 @@ from roadside.detect3d.train import ensure_trained
 
 #: The lanes in the order they are listed; each trains its runs one after the other.
 LANES = ("camera", "lidar")
-#: The PointPillars variants of the LiDAR lane, in training order (the fusion's first).
-LIDAR_VARIANTS = ("roadside360", "paper")
 
 
 @dataclass(frozen=True)
@@ -64,15 +63,15 @@ def camera_lane(profile: Profile, data_root: str | Path, threads: int = 0) -> li
 
 
 def lidar_lane(profile: Profile, data_root: str | Path, threads: int = 0,
-               variants: tuple[str, ...] = LIDAR_VARIANTS) -> list[LaneRun]:
-    """Train (or return) PointPillars for each of ``variants`` under the profile's budget, on
-    ``threads`` CPU threads (0: the profile's ``detect3d.train.threads``)."""
+               variants: tuple[str, ...] | None = None) -> list[LaneRun]:
+    """Train (or return) PointPillars for each of ``variants`` (None: the profile's ``detect3d.trained``)
+    under the profile's budget, on ``threads`` CPU threads (0: the profile's ``detect3d.train.threads``)."""
 
     if threads:
         profile = dataclasses.replace(profile, detect3d=dataclasses.replace(
             profile.detect3d, train=dataclasses.replace(profile.detect3d.train, threads=threads)))
     done = []
-    for variant in variants:
+    for variant in variants or profile.detect3d.trained:
         result = ensure_trained(profile, variant, data_root)
         done.append(LaneRun("lidar", variant, Path(result.run_dir), result.train_minutes))
     return done

@@ -30,3 +30,29 @@ def test_a_failing_lane_fails_the_stage_and_names_its_log(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "lane failed (exit 2)" in err and "train-camera.log" in err
     assert "missing.yaml" in (tmp_path / "logs" / "train-camera.log").read_text()
+
+
+def test_the_lidar_lane_trains_the_profiles_variants_in_order(tmp_path, monkeypatch):
+    import dataclasses
+
+    import roadside.training as training
+    from tests.detect3d.conftest import small_profile, write_synthetic_kitti
+
+    data = write_synthetic_kitti(tmp_path / "kitti", {"train": 2, "val": 0, "test": 0})
+    from roadside.config.detect3d import Range100Variant
+
+    base = small_profile(epochs=1)
+    small = Range100Variant(point_cloud_range=(-25.6, -25.6, -3.57, 25.6, 25.6, 1.03), max_pillars=3000,
+                            max_pillars_infer=6000, pfn_channels=32, backbone=base.detect3d.roadside360.backbone)
+    profile = dataclasses.replace(base, detect3d=dataclasses.replace(base.detect3d, range100=small,
+                                                                     trained=("roadside360", "range100")))
+    monkeypatch.setattr(training, "ensure_trained", lambda p, v, d: _tiny(p, v, d, tmp_path))  # runs under tmp_path
+    runs = training.lidar_lane(profile, data)
+    assert [r.name for r in runs] == ["roadside360", "range100"] and all(r.lane == "lidar" for r in runs)
+    assert [r.name for r in training.lidar_lane(profile, data, variants=("range100",))] == ["range100"]
+
+
+def _tiny(profile, variant, data, root):
+    from roadside.detect3d.train import train
+
+    return train(profile, variant, data, root / variant, progress=False)

@@ -2,12 +2,13 @@
 
 Two axes, combined by name at run time:
 
-* **variant** -- :class:`PaperVariant` (the paper's Table 5 range and pillar size) or
+* **variant** -- :class:`PaperVariant` (the paper's Table 5 range and pillar size),
   :class:`Roadside360Variant` (the full 100 m x 100 m around the pole, z matched to the 3.17 m
-  mounting height). A variant fixes the point-cloud range, the pillar size, the number of points
+  mounting height), :class:`PaperZFixedVariant` (the paper's with the z floor at the road) or
+  :class:`Range100Variant` (the LiDAR's whole 100 m reach, 0.64 m pillars). A variant fixes the point-cloud range, the pillar size, the number of points
   and pillars kept, the network widths and the anchor rules. It is saved in every checkpoint, so a
   trained model carries its own geometry.
-* **profile** -- ``configs/{smoke,cpu,paper}.yaml``. Its ``detect3d`` section holds both variants
+* **profile** -- ``configs/{smoke,cpu,paper}.yaml``. Its ``detect3d`` section holds every variant
   (each may be overridden field by field) and *one* training budget (:class:`Train3DConfig`: epochs,
   or optimiser steps per variant (:class:`VariantSteps`), frames, batch, learning rate, augmentation) and
   inference settings (:class:`Infer3DConfig`) that apply to whichever variant is trained.
@@ -34,7 +35,8 @@ costs the lowest body points of the vehicles; anchors still sit on the road (the
 road height + h / 2, below the floor for low boxes). ``ops.pillar_statistics`` measures how many
 points each range keeps and cuts. The range also covers only the half plane in front of the LiDAR
 (x >= 0, |y| <= 39.68 m), about a third of the 360 degree sweep; vehicles behind the pole are out of
-range for this variant by construction. :class:`Roadside360Variant` fixes both.
+range for this variant by construction. :class:`Roadside360Variant` fixes both;
+:class:`PaperZFixedVariant` fixes the floor alone, so Table 4 can tell the two effects apart.
 """
 
 from __future__ import annotations
@@ -205,6 +207,36 @@ class Roadside360Variant(PillarsVariant):
 
 
 @dataclass(frozen=True)
+class PaperZFixedVariant(PillarsVariant):
+    """Table 5's range and pillars with one change: the z floor at -3.57 m instead of -3 m.
+
+    It separates the paper variant's two handicaps (see the module docstring): this variant sees the
+    road and the vehicles' lowest 0.17 m (z from 0.4 m below the road, as :class:`Roadside360Variant`),
+    and keeps the paper's half-plane range and 0.16 m pillars. The pillar's z extent grows with the
+    range (4.57 m), the ceiling stays at 1 m.
+    """
+
+    point_cloud_range: tuple[float, float, float, float, float, float] = (0.0, -39.68, -3.57, 69.12, 39.68, 1.0)
+    voxel_size: tuple[float, float, float] = (0.16, 0.16, 4.57)
+
+
+@dataclass(frozen=True)
+class Range100Variant(PillarsVariant):
+    """The LiDAR's whole 100 m reach (Table 2) around the pole: x, y in [-102.4, 102.4] m.
+
+    :class:`Roadside360Variant` covers +-51.2 m, so the vehicles 50-100 m out (a fifth of the test
+    vehicles) lie outside it. This variant covers the sensor's circle of 100 m with the same z range
+    and the same 320 x 320 grid, so it costs the same per sweep: its pillars are 0.64 m, twice as
+    coarse, which is the price of the reach (a car is about 7 x 3 pillars instead of 14 x 6).
+    """
+
+    point_cloud_range: tuple[float, float, float, float, float, float] = (-102.4, -102.4, -3.57, 102.4, 102.4, 1.03)
+    voxel_size: tuple[float, float, float] = (0.64, 0.64, 4.6)
+    max_points_per_pillar: int = 32
+    max_pillars: int = 16000
+
+
+@dataclass(frozen=True)
 class AugmentConfig:
     """Training augmentation (Lang et al. / SECOND), applied to points and boxes together.
 
@@ -256,6 +288,8 @@ class VariantSteps:
 
     paper: int | None = None
     roadside360: int | None = None
+    paper_zfixed: int | None = None
+    range100: int | None = None
 
     def __post_init__(self) -> None:
         for name in VARIANTS:
@@ -382,17 +416,29 @@ class Infer3DConfig:
 
 
 #: The variant names :meth:`Detect3DConfig.variant` accepts (the fields of :class:`Detect3DConfig`).
-VARIANTS = ("paper", "roadside360")
+VARIANTS = ("paper", "roadside360", "paper_zfixed", "range100")
 
 
 @dataclass(frozen=True)
 class Detect3DConfig:
-    """The ``pillars`` section of a profile: both variants, one training budget, inference settings."""
+    """The ``detect3d`` section of a profile: every variant, one training budget, inference settings.
+
+    ``trained`` names the variants the training stage (``python -m roadside train``) trains, in order,
+    and notebook 04 scores (Table 4); the first is the one fusion and the twin use.
+    """
 
     paper: PaperVariant = field(default_factory=PaperVariant)
     roadside360: Roadside360Variant = field(default_factory=Roadside360Variant)
+    paper_zfixed: PaperZFixedVariant = field(default_factory=PaperZFixedVariant)
+    range100: Range100Variant = field(default_factory=Range100Variant)
+    trained: tuple[str, ...] = ("roadside360", "paper")
     train: Train3DConfig = field(default_factory=Train3DConfig)
     infer: Infer3DConfig = field(default_factory=Infer3DConfig)
+
+    def __post_init__(self) -> None:
+        unknown = [v for v in self.trained if v not in VARIANTS]
+        _check(len(self.trained) >= 1 and not unknown and len(set(self.trained)) == len(self.trained), "trained",
+               f"need distinct variant names of {', '.join(VARIANTS)}, got {list(self.trained)}")
 
     def variant(self, name: str) -> PillarsVariant:
         """The variant called ``name`` (one of :data:`VARIANTS`)."""

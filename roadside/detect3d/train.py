@@ -5,6 +5,8 @@ A run folder holds::
     run.json        the resolved run: variant, budget, anchors, data, frames, the plan (steps, epochs)
     checkpoint.pt   model + optimiser + schedule + plan + history after the last finished epoch (resume point)
     model.pt        the model alone with its variant and anchors (what ``predict`` loads)
+    snapshots/model-step<NNNNNN>.pt   the same after each epoch, named by its steps (learning curves:
+                    ``roadside.detect3d.curves``)
     loss.csv        one row per epoch: losses, positives, learning rate, seconds
 
 Every file is written atomically (``roadside.atomic``); a run killed at any point restarts from the
@@ -62,6 +64,8 @@ from roadside.kitti.dataset import KittiDataset
 from roadside.paths import BUILD_DIR
 
 FORMAT = "roadside.pillars/1"
+#: The run folder's subfolder of per-epoch model snapshots.
+SNAPSHOTS = "snapshots"
 LOSS_COLUMNS = ("epoch", "steps", "frames", "loss", "cls_loss", "box_loss", "dir_loss", "positives_per_frame",
                 "lr", "seconds")
 
@@ -207,12 +211,24 @@ def resume_state(run_dir: Path, signature: dict, dev: torch.device) -> dict | No
     return ckpt
 
 
+def snapshot_path(run_dir: str | Path, steps: int) -> Path:
+    """``RUN/snapshots/model-step<steps, 6 digits>.pt``: the model after the epoch that ended at ``steps``."""
+    return Path(run_dir) / SNAPSHOTS / f"model-step{steps:06d}.pt"
+
+
+def snapshots(run_dir: str | Path) -> list[Path]:
+    """The snapshot files of a run folder, by steps (empty for a run trained before snapshots existed)."""
+    return sorted((Path(run_dir) / SNAPSHOTS).glob("model-step*.pt"))
+
+
 def save_epoch(run_dir: Path, model: PointPillars, optimizer, scheduler, record: dict, resume: dict,
                history: list[dict]) -> None:
-    """After an epoch: ``model.pt`` (what ``predict`` loads), ``checkpoint.pt`` (the resume point) and
-    ``loss.csv``, each written atomically, the checkpoint after the model."""
+    """After an epoch: ``model.pt`` (what ``predict`` loads), its copy ``snapshots/model-step<steps>.pt``,
+    ``checkpoint.pt`` (the resume point) and ``loss.csv``, each written atomically, the checkpoint last."""
     state = {k: v.contiguous() for k, v in model.state_dict().items()}
     save_torch(run_dir / "model.pt", {"format": FORMAT, **record, "model": state})
+    (run_dir / SNAPSHOTS).mkdir(exist_ok=True)
+    save_torch(snapshot_path(run_dir, int(record["steps"])), {"format": FORMAT, **record, "model": state})
     save_torch(run_dir / "checkpoint.pt", {"format": FORMAT, **resume, "history": history, "model": state,
                                            "optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict()})
     write_text_atomic(run_dir / "loss.csv", _loss_csv(history))

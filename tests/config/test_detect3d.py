@@ -84,3 +84,32 @@ def test_bad_steps_name_the_key(tmp_path):
     f.write_text("detect3d:\n  train:\n    steps: {kitti: 5}\n")
     with pytest.raises(ConfigError, match=r"detect3d\.train\.steps\.kitti: unknown key"):
         load_profile(f)
+
+
+def test_zfixed_differs_from_the_paper_only_in_the_z_floor():
+    cfg = load_profile("cpu").detect3d
+    paper, zfix = to_dict(cfg.variant("paper")), to_dict(cfg.variant("paper_zfixed"))
+    assert {k for k in paper if paper[k] != zfix[k]} == {"point_cloud_range", "voxel_size"}
+    pr, zr = paper["point_cloud_range"], zfix["point_cloud_range"]
+    assert [a == b for a, b in zip(pr, zr)] == [True, True, False, True, True, True]
+    assert zr[2] < -load_profile("cpu").rig.height_m < pr[2]  # the road is inside the z-fixed range only
+    assert zfix["voxel_size"][:2] == paper["voxel_size"][:2]
+    assert cfg.train.steps_for("paper_zfixed") == cfg.train.steps_for("paper")  # same budget: one difference
+
+
+def test_range100_reaches_the_lidar_range_on_roadside360s_grid():
+    p = load_profile("cpu")
+    r100, r360 = p.detect3d.variant("range100"), p.detect3d.variant("roadside360")
+    x0, y0, _, x1, y1, _ = r100.point_cloud_range
+    assert min(-x0, -y0, x1, y1) >= p.rig.lidar.range_m  # the whole 100 m circle
+    assert r100.grid_size == r360.grid_size  # the same cost a sweep
+    assert r100.point_cloud_range[2::3] == r360.point_cloud_range[2::3]
+    assert p.detect3d.train.steps_for("range100") == p.detect3d.train.steps_for("roadside360")
+
+
+def test_trained_variants_are_checked():
+    assert Detect3DConfig().trained == ("roadside360", "paper")
+    assert load_profile("cpu").detect3d.trained[0] == "roadside360"  # the fusion's variant first
+    for bad in ((), ("roadside360", "roadside360"), ("nosuch",)):
+        with pytest.raises(ConfigError, match="trained"):
+            dataclasses.replace(Detect3DConfig(), trained=bad)

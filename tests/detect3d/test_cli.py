@@ -64,3 +64,20 @@ def test_train3d_default_run_folder_is_keyed_and_predict3d_finds_it(synthetic_ki
     assert main(["predict3d", "--variant", "roadside360", "--profile", str(profile), "--data", str(synthetic_kitti),
                  "--split", "test", "--out", str(out), "--no-progress"]) == 0
     assert (out / "label_velo" / "000005.txt").is_file()
+
+
+def test_train3d_threads_replace_the_budgets_threads(synthetic_kitti, tmp_path, monkeypatch):
+    import contextlib
+
+    import roadside.detect3d.train as train_mod
+
+    seen = []
+    monkeypatch.setattr(train_mod, "torch_threads", lambda n: seen.append(n) or contextlib.nullcontext())
+    profile = tmp_path / "tiny.yaml"
+    profile.write_text("name: tiny\ndetect3d:\n  roadside360:\n    point_cloud_range: [-12.8, -12.8, -3.57, 12.8, 12.8, 1.03]\n"
+                       "    pfn_channels: 16\n"
+                       "    backbone: {layer_nums: [1, 1, 1], num_filters: [16, 16, 32], num_upsample_filters: [16, 16, 16]}\n"
+                       "  train: {epochs: 1, batch_size: 2, threads: 1}\n")
+    assert main(["train3d", "--profile", str(profile), "--data", str(synthetic_kitti), "--run", str(tmp_path / "r"),
+                 "--threads", "2", "--no-progress"]) == 0
+    assert seen == [2]

@@ -6,7 +6,7 @@ import torch
 
 from roadside.detect3d.pointpillars.data import frame_boxes
 from roadside.detect3d.predict import PillarsDetector, predict_split
-from roadside.detect3d.train import LOSS_COLUMNS, load_torch, train
+from roadside.detect3d.train import LOSS_COLUMNS, load_torch, snapshot_path, snapshots, train
 from roadside.detections.boxes3d import EQ10_COLUMNS
 from roadside.evaluate.iou import iou_bev
 from roadside.kitti.dataset import KittiDataset
@@ -35,6 +35,13 @@ def test_resume_gives_the_same_state_as_an_uninterrupted_run(synthetic_kitti, tm
         assert {k: v for k, v in h1.items() if k != "seconds"} == {k: v for k, v in h2.items() if k != "seconds"}
     rows = list(csv.DictReader((tmp_path / "split/loss.csv").open()))
     assert [int(r["epoch"]) for r in rows] == [1, 2] and tuple(rows[0]) == LOSS_COLUMNS
+    # a snapshot per epoch, named by its steps; the last is model.pt, and the resumed run wrote the same
+    snaps = snapshots(tmp_path / "split")
+    assert [p.name for p in snaps] == [snapshot_path(".", s).name for s in (2, 4)] == [p.name for p in
+                                                                                     snapshots(tmp_path / "whole")]
+    assert [load_torch(p)["epochs"] for p in snaps] == [1, 2]
+    assert _states_equal(load_torch(snaps[-1])["model"], load_torch(tmp_path / "split/model.pt")["model"])
+    assert _states_equal(load_torch(snaps[0])["model"], load_torch(snapshots(tmp_path / "whole")[0])["model"])
     assert not list(tmp_path.glob("*/.*.tmp*"))  # atomic writes leave no temporary files
 
 
