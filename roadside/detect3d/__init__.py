@@ -9,6 +9,8 @@ Modules, the same names as :mod:`roadside.detect2d` for the same jobs (their set
 - :mod:`~roadside.detect3d.baseline`      road-plane fit, clustering and L-shape boxes (no learning)
 - :mod:`~roadside.detect3d.speed`         sweeps per second of a detector on a set number of torch threads
 - :mod:`~roadside.detect3d.report`        AP in and beyond each detector's field, metrics JSON, Tables 4 and 5
+- :mod:`~roadside.detect3d.curves`        learning curves: val AP of a run's per-epoch snapshots
+- :mod:`~roadside.detect3d.runtime`       inference backends (PyTorch, OpenVINO FP32/BF16/INT8) behind ``PillarsDetector``
 
 Every detector returns :class:`roadside.detections.boxes3d.Detections3D`.
 """

@@ -7,7 +7,8 @@ inference settings, then scored with the one evaluator (``roadside.evaluate``):
 
 * **in coverage** (the headline): only inside the detector's own x-y range (ground truth and
   detections centred outside are ignored, as KITTI and OpenPCDet score a detector within its field):
-  ``roadside360`` the +-51.2 m square, the ``paper`` variant x in [0, 69.12), |y| < 39.68 m;
+  ``roadside360`` the +-51.2 m square, ``range100`` the +-102.4 m square, the ``paper`` and
+  ``paper_zfixed`` variants x in [0, 69.12), |y| < 39.68 m;
 * **whole 100 m**: every ``label_velo`` vehicle within the LiDAR's 100 m, so what lies outside a
   detector's range counts as missed.
 
@@ -26,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from roadside.config import Profile, fingerprint
+from roadside.config.detect3d import VARIANTS
 from roadside.config.evaluate import EvalConfig
 from roadside.detect3d.baseline import Baseline3dConfig, detect
 from roadside.detect3d.pointpillars.data import frame_boxes
@@ -214,12 +216,14 @@ def table4_rows(entries: dict, baseline: dict | None = None) -> list[dict]:
         w = e["whole_100m"]
         rows.append({
             "detector": label,
-            "trained": (f"{e['profile']} budget: {e['train_minutes']:.0f} min, {e['epochs']} epochs x "
-                        f"{e['train_frames']} frames" if "train_minutes" in e else "no training"),
+            "trained": (f"{e['profile']} budget: {e.get('train_steps', 0):,} steps ({e['epochs']} epochs x "
+                        f"{e['train_frames']} frames), {e['train_minutes']:.0f} min" if "train_minutes" in e
+                        else "no training"),
             "coverage": _fmt_range(e["xy_range"]),
             "AP3D R40 0.7": e["ap3d_r40_iou07"]["overall"],
             "AP3D 0-30 m": e["ap3d_r40_iou07"]["0-30"],
             "AP3D 30-50 m": e["ap3d_r40_iou07"]["30-50"],
+            "AP3D 50-100 m": e["ap3d_r40_iou07"]["50-100"],
             "APBEV R40 0.7": e["apbev_r40_iou07"]["overall"],
             "AP3D R11 0.7": e["ap3d_r11_iou07"]["overall"],
             "AP3D R40 0.5": e["ap3d_r40_iou05"]["overall"],
@@ -233,8 +237,7 @@ def table4_rows(entries: dict, baseline: dict | None = None) -> list[dict]:
 
 #: Column order of :func:`table5_rows`.
 TABLE5_COLUMNS = ("detector", "parameter", "paper (Table 5)", "ours, paper profile",
-                  "ours, cpu profile, paper variant", "ours, cpu profile, roadside360 variant",
-                  "ours, cpu profile (camera)")
+                  *(f"ours, cpu profile, {v} variant" for v in VARIANTS), "ours, cpu profile (camera)")
 
 
 def table5_rows(paper_profile: Profile, cpu_profile: Profile, cpu_runs: dict | None = None) -> list[dict]:
@@ -251,7 +254,7 @@ def table5_rows(paper_profile: Profile, cpu_profile: Profile, cpu_runs: dict | N
     def pillars_row(parameter: str, paper_value, get):
         row = {"detector": "PointPillars", "parameter": parameter, "paper (Table 5)": paper_value,
                "ours, paper profile": get(paper_profile, "paper")}
-        for v in ("paper", "roadside360"):
+        for v in VARIANTS:
             row[f"ours, cpu profile, {v} variant"] = get(cpu_profile, v)
         row["ours, cpu profile (camera)"] = ""
         rows.append(row)
@@ -276,8 +279,8 @@ def table5_rows(paper_profile: Profile, cpu_profile: Profile, cpu_runs: dict | N
 
     def yolo_row(parameter: str, paper_value, get):
         rows.append({"detector": "YOLOv5", "parameter": parameter, "paper (Table 5)": paper_value,
-                     "ours, paper profile": get(d2p), "ours, cpu profile, paper variant": "",
-                     "ours, cpu profile, roadside360 variant": "", "ours, cpu profile (camera)": get(d2c)})
+                     "ours, paper profile": get(d2p), **{f"ours, cpu profile, {v} variant": "" for v in VARIANTS},
+                     "ours, cpu profile (camera)": get(d2c)})
 
     yolo_row("model", "YOLOv5 (size not stated)", lambda d: d.model)
     yolo_row("classes", yolo["num_classes"], lambda d: 1 if d.single_class else 4)

@@ -39,12 +39,38 @@ def plot_training_curves(histories: dict):
     return fig
 
 
+def plot_learning_curves(curves: dict, metric: str = "ap3d_r40_iou07"):
+    """``metric`` (percent, val split) against optimiser steps, one line per run (``curves``: name -> rows of
+    :func:`roadside.detect3d.curves.learning_curve`): overall in the run's field (solid, left) and per band
+    (right; 0-30 solid, 30-50 dashed, 50-100 dotted). A run with one point is a marker. Returns the figure."""
+
+    fig, axes = plt.subplots(1, 2, figsize=(14, 5.4))
+    for i, (name, rows) in enumerate(curves.items()):
+        steps = [r["steps"] for r in rows]
+        axes[0].plot(steps, [r[metric] for r in rows], "-o", color=f"C{i}", ms=4, label=name)
+        for band, style in (("0-30", "-"), ("30-50", "--"), ("50-100", ":")):
+            vals = [r.get(f"{metric}_{band}") for r in rows]
+            if any(v is not None for v in vals):
+                axes[1].plot(steps, [np.nan if v is None else v for v in vals], style, marker="o", ms=3,
+                             color=f"C{i}", label=f"{name}, {band} m")
+    axes[0].set_title(f"{metric}, in each variant's field (val split)")
+    axes[1].set_title(f"{metric} by distance band (val split)")
+    for ax in axes:
+        ax.set_xlabel("optimiser steps (batch 4)")
+        ax.set_ylabel(f"{metric} [%]")
+        ax.set_ylim(0, 100)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, ncol=4, loc="upper center", bbox_to_anchor=(0.5, -0.14))
+    fig.tight_layout()
+    return fig
+
+
 def plot_ap_by_band(entries: dict, metric: str = "ap3d_r40_iou07"):
     """Grouped bars of ``metric`` per distance band for each detector (``entries``: name -> figures of
     ``roadside.detect3d.report``): in coverage (solid) and over the whole 100 m (hatched). Returns the figure."""
 
-    fig, ax = plt.subplots(figsize=(11, 4.2))
     n = len(entries)
+    fig, ax = plt.subplots(figsize=(max(11.0, 2.4 * n + 2), 5.2))
     width = 0.8 / max(2 * n, 1)
     x = np.arange(len(BAND_ORDER))
     for i, (name, e) in enumerate(entries.items()):
@@ -60,7 +86,7 @@ def plot_ap_by_band(entries: dict, metric: str = "ap3d_r40_iou07"):
     ax.set_ylim(0, 105)
     ax.set_ylabel(f"{metric} [%]")
     ax.set_title(f"{metric} by distance from the pole (test split)")
-    ax.legend(fontsize=8, ncol=2)
+    ax.legend(fontsize=8, ncol=min(2 * n, 6), loc="upper center", bbox_to_anchor=(0.5, -0.1))  # below: no bar hidden
     ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
     return fig

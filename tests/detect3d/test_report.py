@@ -141,7 +141,7 @@ def _entry(ap: float, name: str = "cpu") -> dict:
     block = {k: dict(bands) for k in FIGURES} | {"recall": dict(bands), "num_gt": {b: 10 for b in BANDS}}
     return {**block, "whole_100m": {k: {b: ap / 2 for b in BANDS} for k in FIGURES} | {"recall": dict(bands)},
             "xy_range": [-51.2, -51.2, 51.2, 51.2], "fps_cpu": 9.5, "profile": name, "train_minutes": 50.0,
-            "epochs": 10, "train_frames": 800, "speed": {"fps": 9.5, "ms": 105.0, "fps_best": 12.0, "threads": 1}}
+            "epochs": 10, "train_frames": 800, "train_steps": 2000, "speed": {"fps": 9.5, "ms": 105.0, "fps_best": 12.0, "threads": 1}}
 
 
 def test_table4_rows_put_the_paper_beside_ours():
@@ -149,7 +149,8 @@ def test_table4_rows_put_the_paper_beside_ours():
     assert [r["detector"] for r in rows][:2] == ["PointPillars (roadside360)", "PointPillars (paper)"]
     assert rows[0]["AP3D R40 0.7"] == 80.0 and rows[0]["AP3D R40 0.7, 100 m"] == 40.0
     assert "60 % mAP" in rows[0]["paper"] and "62 FPS" in rows[0]["paper"] and rows[2]["paper"] == ""
-    assert rows[0]["trained"].startswith("cpu budget: 50 min, 10 epochs x 800 frames")
+    assert rows[0]["trained"] == "cpu budget: 2,000 steps (10 epochs x 800 frames), 50 min"
+    assert rows[0]["AP3D 50-100 m"] == 80.0
     assert rows[2]["coverage"] == "x [-51.2, 51.2), y [-51.2, 51.2) m"
 
 
