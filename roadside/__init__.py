@@ -32,7 +32,7 @@ fusion                     ``fusion/`` (association, camera-only lift, the fused
 track                      ``track/`` (Kalman tracking of the twin states across frames: ids, velocities)
 traffic                    ``traffic/`` (movement counts, queues, speeds from the tracks and from SUMO's outputs;
                            pedestrians per crossing)
-twin                       ``twin/`` (gain, operating points, tracking, its events and error causes, cases, Figs. 5-6
+twin                       ``twin/`` (gain, operating points, tracking, the LiDAR noise fit, its events and error causes, cases, Figs. 5-6
                            views, animation)
 study                      ``study/`` (beyond the paper: the sensor placement sweep on Ray, ground-truth coverage
                            per rig, the Parquet table)

@@ -9,6 +9,8 @@ benchmark all reach the detectors through these functions, so they share one set
 
 from __future__ import annotations
 
+import dataclasses
+from dataclasses import dataclass
 from pathlib import Path
 
 from roadside.config import Profile
@@ -22,8 +24,15 @@ from roadside.detect3d.predict import (
     pillars_prediction_dir,
 )
 from roadside.detect3d.train import ensure_trained
-from roadside.twin.select import choose_operating_points_dataset
-from roadside.twin.tracking import TrackingReport, measure_tracking_dataset
+from roadside.twin.gain import load_split
+from roadside.twin.lidar_noise import LidarNoiseFit, measure_lidar_noise
+from roadside.twin.select import OperatingPoints, choose_operating_points_dataset
+from roadside.twin.tracking import (
+    TrackingReport,
+    TrackSettings,
+    choose_track_configs,
+    measure_tracking_dataset,
+)
 
 #: The PointPillars variant that feeds the fusion: the one covering the whole intersection.
 FUSION_LIDAR_VARIANT = "roadside360"
@@ -65,16 +74,40 @@ def lidar_predictions(profile: Profile, data_root: str | Path, split: str = "tes
     return cached_predictions(detector, target, split, out, progress=progress)
 
 
-def tracked_sequences(profile: Profile, progress: bool = True) -> tuple[Path, TrackingReport]:
-    """``(sequence set, TrackingReport)``: the profile's test sequences tracked as notebook 08 does (each system at
-    its operating point chosen on the dataset's val split; ``report.states["fused"][k]`` is sequence k's twin)."""
+@dataclass(frozen=True)
+class TrackedTwin:
+    """The twin over the profile's test sequences, as notebook 08 builds it: ``points`` (fusion operating
+    points chosen on the frame dataset's val split), ``noise`` (the LiDAR detector's centre noise by range,
+    fitted on the val sequences), ``settings`` (tracker settings chosen on the val sequences with that
+    noise) and ``report`` (the test sequences tracked with all three; ``report.states["fused"][k]`` is
+    sequence k's twin), with the sequence set they came from and the LiDAR ``variant`` that fed them."""
+
+    sequences: Path
+    variant: str
+    points: OperatingPoints
+    noise: LidarNoiseFit
+    settings: TrackSettings
+    report: TrackingReport
+
+
+def tracked_twin(profile: Profile, variant: str = FUSION_LIDAR_VARIANT, progress: bool = True) -> TrackedTwin:
+    """The profile's twin tracked over its test sequences with PointPillars ``variant`` as the LiDAR detector:
+    every threshold, the tracker's LiDAR noise and its settings chosen on val, the test sequences only
+    scored (:class:`TrackedTwin`)."""
     data = ensure_dataset(profile)
     sequences = ensure_sequences(profile)
     points = choose_operating_points_dataset(data, camera_predictions(profile, data, "val", progress=progress), profile,
-                                             lidar_root=lidar_predictions(profile, data, "val", progress=progress),
+                                             lidar_root=lidar_predictions(profile, data, "val", variant, progress),
                                              split="val")
-    report = measure_tracking_dataset(sequences, camera_predictions(profile, data, "test", progress=progress, on=sequences),
-                                      "test", profile, points.configs,
-                                      lidar_root=lidar_predictions(profile, data, "test", progress=progress, on=sequences),
-                                      progress=progress)
-    return sequences, report
+    val = load_split(sequences, camera_predictions(profile, data, "val", progress=progress, on=sequences), "val",
+                     profile, lidar_root=lidar_predictions(profile, data, "val", variant, progress, on=sequences))
+    noise = measure_lidar_noise(*val, profile.rig, points.configs["lidar"],
+                                fallback=(profile.track.lidar_sigma_m, profile.track.lidar_sigma_range_m))
+    track = dataclasses.replace(profile.track, lidar_sigma_m=round(noise.sigma_m, 3),
+                                lidar_sigma_range_m=round(noise.sigma_range_m, 1))
+    settings = choose_track_configs(*val, profile.rig, points.configs, track, split="val", progress=progress)
+    report = measure_tracking_dataset(
+        sequences, camera_predictions(profile, data, "test", progress=progress, on=sequences), "test", profile,
+        points.configs, lidar_root=lidar_predictions(profile, data, "test", variant, progress, on=sequences),
+        track=settings.configs, progress=progress)
+    return TrackedTwin(sequences, variant, points, noise, settings, report)

@@ -19,17 +19,22 @@ class TrackSelectConfig:
     (:func:`roadside.twin.tracking.choose_track_configs`): every combination of these values of the
     :class:`TrackConfig` settings of the same names, the other settings as configured.
 
-    The four settings that trade completeness against false and switched tracks: how long a lost
-    track coasts, how many updates confirm one, how wide the statistical gate is, and how much the
-    motion model lets a vehicle accelerate or turn between frames. (The last stop's grid had
-    ``gate_chi2`` 9.21 and ``max_age_s`` 2.0 too; on the cpu val sequences neither won for any
-    system, 16 beat 9.21 by 3-5 HOTA everywhere, so the grid moved up.)
+    The settings that trade completeness against false and switched tracks: how long a lost
+    track coasts, how many updates confirm one, how wide the statistical gate is, how much the
+    motion model lets a vehicle accelerate or turn between frames, how close a coasting track may
+    come to an updated one before it is merged into it as a duplicate, and how far an occluder's
+    shadow is widened when a stationary track is held. (An earlier grid had ``gate_chi2`` 9.21 and
+    ``max_age_s`` 2.0 too; on the cpu val sequences neither won for any system, 16 beat 9.21 by 3-5
+    HOTA everywhere, so the grid moved up.) The last two default to one value, the
+    :class:`TrackConfig` default, so a profile widens them only where it says so.
     """
 
     max_age_s: tuple[float, ...] = (0.5, 1.0)
     n_init: tuple[int, ...] = (2, 3)
     gate_chi2: tuple[float, ...] = (16.0, 25.0)
     accel_sigma_mps2: tuple[float, ...] = (2.0, 4.0)
+    duplicate_radius_m: tuple[float, ...] = (2.5,)
+    occluder_margin_deg: tuple[float, ...] = (1.0,)
 
     def __post_init__(self) -> None:
         _check(len(self.max_age_s) >= 1 and all(isinstance(v, (int, float)) and 0 < v <= 600 for v in self.max_age_s),
@@ -41,15 +46,24 @@ class TrackSelectConfig:
         _check(len(self.accel_sigma_mps2) >= 1
                and all(isinstance(v, (int, float)) and 0 < v <= 20 for v in self.accel_sigma_mps2),
                "accel_sigma_mps2", f"need one or more values in (0, 20], got {list(self.accel_sigma_mps2)}")
+        _check(len(self.duplicate_radius_m) >= 1
+               and all(isinstance(v, (int, float)) and 0 <= v <= 10 for v in self.duplicate_radius_m),
+               "duplicate_radius_m", f"need one or more values in [0, 10], got {list(self.duplicate_radius_m)}")
+        _check(len(self.occluder_margin_deg) >= 1
+               and all(isinstance(v, (int, float)) and 0 <= v <= 10 for v in self.occluder_margin_deg),
+               "occluder_margin_deg", f"need one or more values in [0, 10], got {list(self.occluder_margin_deg)}")
 
     def settings(self) -> list[dict]:
         """Every combination, as :class:`TrackConfig` changes, in grid order.
 
-        >>> len(TrackSelectConfig().settings()), TrackSelectConfig().settings()[0]
-        (16, {'max_age_s': 0.5, 'n_init': 2, 'gate_chi2': 16.0, 'accel_sigma_mps2': 2.0})
+        >>> len(TrackSelectConfig().settings()), TrackSelectConfig().settings()[0]  # doctest: +NORMALIZE_WHITESPACE
+        (16, {'max_age_s': 0.5, 'n_init': 2, 'gate_chi2': 16.0, 'accel_sigma_mps2': 2.0,
+              'duplicate_radius_m': 2.5, 'occluder_margin_deg': 1.0})
         """
-        return [{"max_age_s": a, "n_init": n, "gate_chi2": g, "accel_sigma_mps2": s}
-                for a in self.max_age_s for n in self.n_init for g in self.gate_chi2 for s in self.accel_sigma_mps2]
+        return [{"max_age_s": a, "n_init": n, "gate_chi2": g, "accel_sigma_mps2": s, "duplicate_radius_m": d,
+                 "occluder_margin_deg": o}
+                for a in self.max_age_s for n in self.n_init for g in self.gate_chi2 for s in self.accel_sigma_mps2
+                for d in self.duplicate_radius_m for o in self.occluder_margin_deg]
 
 
 @dataclass(frozen=True)
@@ -65,11 +79,14 @@ class TrackConfig:
             axis (m). Range (0, 10].
         lidar_sigma_range_m: range from the LiDAR (m) at which that standard deviation has
             doubled; it grows with the square of the range, ``lidar_sigma_m (1 + (r / this)^2)``,
-            as fewer beams reach a vehicle and more of it is hidden. Measured on the cpu val
-            sequences (roadside360 PointPillars, centre errors of detections within 4 m of a
-            vehicle): RMS per axis 0.25 m within 30 m, 0.53 m at 30-50 m, 1.17 m at 50-100 m; the
-            defaults give 0.30, 0.58 and 0.98 m at 15, 40 and 60 m. A constant 0.3 m turned
-            a far vehicle's off-centre boxes into new tracks beside its own. Range (0, 10000].
+            as fewer beams reach a vehicle and more of it is hidden. The twin of notebook 08
+            (:func:`roadside.pipeline.tracked_twin`) replaces both numbers by their fit to the LiDAR
+            detector's centre errors on the val sequences (:mod:`roadside.twin.lidar_noise`); these
+            defaults are what a tracker built outside it uses, and the fallback when too few boxes
+            match. They came from the same measurement by hand (roadside360 PointPillars, cpu val
+            sequences: RMS per axis 0.25 m within 30 m, 0.53 m at 30-50 m, 1.17 m at 50-100 m). A
+            constant 0.3 m turned a far vehicle's off-centre boxes into new tracks beside its own.
+            Range (0, 10000].
         camera_pixel_sigma_px: error of a 2D box's bottom edge and centre column (pixels) that a
             camera-only lift turns into metres (``d^2 / (h f)`` along the ray, ``d / f`` across
             it, :mod:`roadside.track.noise`). Range (0, 50].
@@ -110,9 +127,11 @@ class TrackConfig:
         duplicate_radius_m: a coasting track whose prediction lies within this distance (m) of
             a track updated in the same frame is dropped as that vehicle's duplicate (its id goes
             to the new track while that is tentative). Below the 3.2 m lane spacing, so two
-            vehicles side by side are not merged; 0 turns it off. Range [0, 10].
+            vehicles side by side are not merged; 0 turns it off. In the val grid
+            (``select.duplicate_radius_m``). Range [0, 10].
         occluder_margin_deg: widening of an occluder's angular extent, each side (degrees): the
-            LiDAR's beam spacing and the box errors. Range [0, 10].
+            LiDAR's beam spacing and the box errors. In the val grid (``select.occluder_margin_deg``).
+            Range [0, 10].
         size_alpha: weight of a new LiDAR size (and yaw) in the track's running average; camera
             sizes (class defaults) are only used until a LiDAR one arrives. Range (0, 1].
         speed_sigma_max_mps: the twin reports a track's velocity once the filter's standard deviation

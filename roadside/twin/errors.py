@@ -38,8 +38,9 @@ from roadside.twin.truth import FrameTruth
 CAUSES = ("found", "missed_undetected", "missed_by_tracker", "false_confirmed", "false_coasting")
 
 
-def _matches(gt_xy: np.ndarray, xy: np.ndarray, radius_m: float) -> tuple[np.ndarray, np.ndarray]:
-    """Optimal one-to-one pairs ``(gt_rows, out_rows)`` with centres within ``radius_m``."""
+def centre_matches(gt_xy: np.ndarray, xy: np.ndarray, radius_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Optimal one-to-one pairs ``(gt_rows, out_rows)`` of ``(G, 2)`` and ``(N, 2)`` centres (metres) within
+    ``radius_m`` (``scipy.optimize.linear_sum_assignment`` on centre distance)."""
     if not len(gt_xy) or not len(xy):
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
     d = np.hypot(gt_xy[:, None, 0] - xy[None, :, 0], gt_xy[:, None, 1] - xy[None, :, 1])
@@ -76,8 +77,8 @@ def twin_errors(tracked: Sequence[TwinState], untracked: Sequence[TwinState], tr
         counted = np.asarray(truth.counted, dtype=bool)
         twin = np.isin(out.track_status, TWIN_STATUSES)
         txy, status = out.boxes[twin, :2], out.track_status[twin]
-        g_t, o_t = _matches(gt, txy, radius_m)
-        g_d, _ = _matches(gt, det.boxes[:, :2], radius_m)
+        g_t, o_t = centre_matches(gt, txy, radius_m)
+        g_d, _ = centre_matches(gt, det.boxes[:, :2], radius_m)
         found = np.zeros(len(gt), bool)
         found[g_t] = True
         detected = np.zeros(len(gt), bool)

@@ -304,6 +304,23 @@ def measure_tracking_dataset(data_root: str | Path, pred_root: str | Path, split
     return TrackingReport(**{**{k: getattr(report, k) for k in report.__dataclass_fields__}, "source": source})
 
 
+def detector_comparison_rows(reports: Mapping[str, TrackingReport], systems: Sequence[str] = ("lidar", "fused"),
+                             bands: Sequence[str] | None = None) -> list[dict]:
+    """One row per LiDAR detector and system (``reports``: detector name -> :class:`TrackingReport` of the
+    same sequences): the headline metrics, twin and detection F1 and HOTA per distance band, so the twin
+    built on each detector can be read side by side (the camera system does not depend on it)."""
+    rows = []
+    for name, report in reports.items():
+        for s in systems:
+            r = report.results[s]
+            row = {"LiDAR detector": name, "system": s, **{k: getattr(r, k) for k in ("hota", "mota", "idf1")},
+                   "twin_f1": report.twin_f1[s].f1, "detection_f1": report.detection_f1[s].f1}
+            for b in bands or r.by_band:
+                row[f"hota {b}"] = r.by_band[b].hota if b in r.by_band else None
+            rows.append(row)
+    return rows
+
+
 def write_tracking(report: TrackingReport, path: str | Path) -> Path:
     """Write :meth:`TrackingReport.to_dict` as ``tracking.json``, atomically."""
     return write_json(path, report.to_dict())

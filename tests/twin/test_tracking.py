@@ -17,6 +17,7 @@ from roadside.twin.tracking import (
     METRIC_KEYS,
     choose_track_configs,
     crowding_masks,
+    detector_comparison_rows,
     measure_tracking,
     measure_tracking_dataset,
     sequences_of,
@@ -90,6 +91,16 @@ def test_tracking_json_has_the_issue_keys(report, tmp_path):
     assert d["twin"] == "the tracker's confirmed and coasting tracks" and "operating_points" in d
     rows = report.summary_rows()
     assert [r["system"] for r in rows] == list(SYSTEMS) and len(report.band_rows()) == 9
+
+
+def test_detector_comparison_puts_the_reports_side_by_side(report):
+    rows = detector_comparison_rows({"a": report, "b": report})
+    assert [(r["LiDAR detector"], r["system"]) for r in rows] == [("a", "lidar"), ("a", "fused"), ("b", "lidar"),
+                                                                  ("b", "fused")]
+    fused = rows[1]
+    assert fused["hota"] == report.results["fused"].hota and fused["twin_f1"] == report.twin_f1["fused"].f1
+    assert fused["hota 50-100m"] == report.results["fused"].by_band["50-100m"].hota
+    assert detector_comparison_rows({"a": report}, bands=("0-30m", "nosuch"))[0]["hota nosuch"] is None
 
 
 def test_trajectories_and_their_plots(report, tmp_path):
