@@ -47,8 +47,8 @@ def plot_condition_frames(sets: dict[str, str | Path], frame_id: str, bev_extent
         ax.set_xlabel("")
         ax.set_ylabel("")
         ax.tick_params(labelsize=6)
-    fig.suptitle(f"frame {frame_id} under every condition (same traffic, same seed)")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 1 - 0.35 / fig.get_figheight()))  # room for the title above the camera names
+    fig.suptitle(f"frame {frame_id} under every condition (same traffic, same seed)", y=0.999, va="top")
     return fig
 
 
