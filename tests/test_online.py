@@ -102,6 +102,7 @@ def test_stream_pipelines_frames_and_equals_update(recorded):
     twin = OnlineTwin(ReplayDetectors(dets).detect_2d, slow_3d, geom, FusionConfig())
     frames = [([None] * 4, np.zeros((0, 4)), f, 0.1 * i) for i, f in enumerate(ids)]
     states = []
+    start = time.perf_counter()
     for state in twin.stream(frames):
         overlapped.append(busy.wait(timeout=2.0))  # frame t+1's detector runs while frame t comes out
         states.append(state)
@@ -113,5 +114,9 @@ def test_stream_pipelines_frames_and_equals_update(recorded):
     assert overlapped[:-1] == [True] * (len(ids) - 1)
     assert len(twin.timings) == len(ids) and all(t["total"] >= t["detect3d"] >= 50 for t in twin.timings)
     assert 0 < twin.throughput_hz < 1e3 / 50 and twin.streamed == len(ids)
-    assert len(twin.out_times) == len(ids) and 0 < twin.throughput_after(1) < 1e3 / 50
+    # one detector thread takes >= 50 ms a frame, so the last state cannot come out sooner than that after the
+    # start; a single gap between two outputs has no such bound (a busy machine may delay one output, not the next)
+    assert len(twin.out_times) == len(ids) and twin.out_times[-1] - start >= 0.05 * len(ids)
+    t = twin.out_times
+    assert twin.throughput_after(1) == pytest.approx((len(t) - 2) / (t[-1] - t[1])) and twin.throughput_after(1) > 0
     assert np.isnan(twin.throughput_after(len(ids)))
