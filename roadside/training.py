@@ -19,6 +19,7 @@ and a finished one returns at once; notebooks 03-07 then find the same runs thro
 from __future__ import annotations
 
 import dataclasses
+import functools
 import os
 import re
 import subprocess
@@ -28,6 +29,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from roadside.config import Profile
+from roadside.dataset.pool import die_with_parent
 from roadside.detect2d.train import profile_run_dir, train
 from roadside.detect3d.train import ensure_trained
 
@@ -117,23 +119,22 @@ def last_status(log: str | Path, width: int = 110) -> str:
     return (pieces[-1] if pieces else "(no output yet)")[:width]
 
 
-def train_all(profile_name: str, data_root: str | Path, log_dir: str | Path, cores: int | None = None,
-              poll_s: float = 60.0) -> int:
-    """Both lanes side by side, each in a child process ``python -m roadside train --lane L`` with
-    :func:`lane_threads` threads, output to ``log_dir/train-<lane>.log``; prints each lane's last
-    progress line every ``poll_s`` seconds. Returns 0, or the first non-zero exit status (naming
-    the lane and its log on stderr)."""
+def run_lanes(commands: dict[str, list[str]], log_dir: str | Path, poll_s: float = 60.0, label: str = "train") -> int:
+    """Each of ``commands`` (lane name -> argv) in its own child process side by side, output to
+    ``log_dir/<label>-<lane>.log``; prints each lane's last progress line every ``poll_s`` seconds and
+    ends the children that still run when this returns (also on an exception or Ctrl-C); a child is
+    killed by the kernel if this process dies without returning (``dataset.pool.die_with_parent``). Returns 0, or
+    the first non-zero exit status (naming the lane and its log on stderr)."""
     log_dir = Path(log_dir)
     log_dir.mkdir(parents=True, exist_ok=True)
-    threads = lane_threads(cores)
     children = {}
-    for lane in LANES:
-        log = log_dir / f"train-{lane}.log"
-        cmd = [sys.executable, "-m", "roadside", "train", "--profile", profile_name, "--data", str(data_root),
-               "--lane", lane, "--threads", str(threads)]
+    for lane, cmd in commands.items():
+        log = log_dir / f"{label}-{lane}.log"
         handle = log.open("ab")
-        children[lane] = (subprocess.Popen(cmd, stdout=handle, stderr=subprocess.STDOUT), log, handle)
-        print(f"train: {lane} lane on {threads} thread(s), log {log}", flush=True)
+        proc = subprocess.Popen(cmd, stdout=handle, stderr=subprocess.STDOUT,
+                                preexec_fn=functools.partial(die_with_parent, os.getpid()))
+        children[lane] = (proc, log, handle)
+        print(f"{label}: {lane} lane started, log {log}", flush=True)
     status = 0
     start = last = time.monotonic()
     try:
@@ -145,7 +146,7 @@ def train_all(profile_name: str, data_root: str | Path, log_dir: str | Path, cor
             minutes = (last - start) / 60
             for lane, (proc, log, _) in children.items():
                 state = "running" if proc.poll() is None else f"exit {proc.returncode}"
-                print(f"train [{minutes:5.1f} min] {lane:6s} {state}: {last_status(log)}", flush=True)
+                print(f"{label} [{minutes:5.1f} min] {lane:6s} {state}: {last_status(log)}", flush=True)
     finally:
         for lane, (proc, log, handle) in children.items():
             if proc.poll() is None:
@@ -154,5 +155,17 @@ def train_all(profile_name: str, data_root: str | Path, log_dir: str | Path, cor
             handle.close()
             if proc.returncode and not status:
                 status = proc.returncode
-                print(f"train: the {lane} lane failed (exit {proc.returncode}); see {log}", file=sys.stderr)
+                print(f"{label}: the {lane} lane failed (exit {proc.returncode}); see {log}", file=sys.stderr)
     return status
+
+
+def train_all(profile_name: str, data_root: str | Path, log_dir: str | Path, cores: int | None = None,
+              poll_s: float = 60.0) -> int:
+    """Both lanes side by side (:func:`run_lanes`), each in a child process ``python -m roadside train
+    --lane L`` with :func:`lane_threads` threads, output to ``log_dir/train-<lane>.log``. Returns 0, or
+    the first non-zero exit status."""
+    threads = lane_threads(cores)
+    print(f"train: {len(LANES)} lanes on {threads} thread(s) each", flush=True)
+    return run_lanes({lane: [sys.executable, "-m", "roadside", "train", "--profile", profile_name, "--data",
+                             str(data_root), "--lane", lane, "--threads", str(threads)] for lane in LANES},
+                     log_dir, poll_s)
