@@ -17,7 +17,7 @@ export YOLO_CONFIG_DIR := $(CURDIR)/build/ultralytics
 export MPLBACKEND := Agg
 
 .DEFAULT_GOAL := help
-.PHONY: help setup system lint test unit reproduce study-conditions study-road-users lab lock clean
+.PHONY: help setup system lint test unit reproduce study-conditions study-road-users study-placement lab lock clean
 
 help: ## list the targets (the default)
 	@echo "usage: make <target> [PROFILE=cpu|paper|smoke] [PORT=8888] [IP=0.0.0.0]"
@@ -49,6 +49,7 @@ unit: setup ## unit tests only
 
 reproduce: setup ## the whole study under PROFILE (default cpu): dataset, training, notebooks into results/ (other profiles: results/PROFILE/)
 	$(PY) -m roadside train --profile $(PROFILE)
+	$(PY) -m roadside study placement-detectors --profile $(PROFILE)
 	$(PY) -m roadside notebooks --profile $(PROFILE) --out $(RESULTS)/notebooks --results results
 
 study-conditions: setup ## rain, fog and night (beyond the paper): the condition test sets of PROFILE, then notebook 11 into results/
@@ -58,6 +59,10 @@ study-conditions: setup ## rain, fog and night (beyond the paper): the condition
 study-road-users: setup ## pedestrians and cyclists (beyond the paper): the road-user set of PROFILE, then notebook 10 into results/
 	$(PY) -m roadside simulate-road-users --profile $(PROFILE) --workers 1
 	$(PY) -m roadside notebooks --profile $(PROFILE) --out $(RESULTS)/notebooks --results results --only 10
+
+study-placement: setup ## where to mount the sensors (beyond the paper): detectors trained at each height of study.placement_detectors, then notebook 12 into results/
+	$(PY) -m roadside study placement-detectors --profile $(PROFILE)
+	$(PY) -m roadside notebooks --profile $(PROFILE) --out $(RESULTS)/notebooks --results results --only 12
 
 # Headless: no browser, listens on IP:PORT (open the printed URL with its token); --allow-root when run as root.
 lab: setup ## JupyterLab on notebooks/ at IP:PORT (defaults 0.0.0.0:8888), no browser

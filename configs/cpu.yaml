@@ -71,6 +71,19 @@ detect3d:
 track:
   select:
     duplicate_radius_m: [1.5, 2.5]
+# Detectors trained at four pole heights of the placement study (python -m roadside study placement-detectors,
+# make study-placement): the rig's pitch, 640x480 and 64 beams at each height, a 480-frame dataset (8 scenarios x 60
+# frames, one val and one test scenario) per height, YOLOv5n for 6 epochs and roadside360 for 800 steps (under a
+# quarter of the main runs' budgets, to fit about an hour on two lanes): AP against the grid's coverage in notebook 12.
+study:
+  placement_detectors:
+    heights_m: [3.17, 5.0, 7.0, 10.0]
+    frames: 480
+    num_scenarios: 8
+    val_scenarios: 1
+    test_scenarios: 1
+    camera_epochs: 6
+    lidar_steps: 800
 # Condition test sets (python -m roadside simulate-conditions, make study-conditions): the first 25 frames of
 # both test scenarios, recorded once and written under each condition (9 x 50 frames, ~0.3 GB).
 conditions:

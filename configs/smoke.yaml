@@ -64,6 +64,12 @@ study:
     lidar_channels: [64]
     frames: 4
     shards: 2
+  placement_detectors:    # two heights, 9 frames each, an epoch and two steps: the path of notebook 12, not a result
+    heights_m: [3.17, 7.0]
+    frames: 9
+    num_scenarios: 3
+    camera_epochs: 1
+    lidar_steps: 2
 # Condition test sets (python -m roadside simulate-conditions): the first frame of the one test scenario per condition.
 conditions:
   test: [clear, fog_100, rain_20, night]

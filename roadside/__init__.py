@@ -42,7 +42,8 @@ applications               ``online`` (the near-real-time loop), ``realtime`` (i
                            detectors compared: speed, AP, difference from PyTorch), ``pipeline`` and ``training``
                            (cached stages for notebooks and ``make reproduce``), ``robustness`` (the conditions
                            study), ``road_user_study`` (pedestrians and cyclists in the road-user set: per-class
-                           statistics, counts per crossing against SUMO), ``notebooks``, ``cli``
+                           statistics, counts per crossing against SUMO), ``placement_detectors`` (YOLO and
+                           PointPillars trained at a few placements: AP against coverage), ``notebooks``, ``cli``
 =========================  ===============================================================================
 """
 
@@ -66,5 +67,6 @@ LAYERS = (
     "twin",
     "study",
     "explore",
-    "online", "realtime", "pipeline", "robustness", "road_user_study", "training", "notebooks", "cli", "__main__",
+    "online", "realtime", "pipeline", "robustness", "road_user_study", "training", "placement_detectors",
+    "notebooks", "cli", "__main__",
 )

@@ -99,6 +99,18 @@ def _study_placement(args: argparse.Namespace) -> int:
     return 0
 
 
+def _study_placement_detectors(args: argparse.Namespace) -> int:
+    from roadside.config import load_profile
+    from roadside.placement_detectors import train_lane, train_placement_detectors
+
+    profile = load_profile(args.profile)  # errors: main, exit 2
+    if args.lane:  # one lane process of the driver below: the jobs no other lane holds
+        for job in train_lane(profile, threads=args.threads, progress=not args.no_progress):
+            print(f"placement-detectors: {job.key} done")
+        return 0
+    return train_placement_detectors(profile, args.profile, lanes=args.lanes, workers=args.workers, poll_s=args.poll_s)
+
+
 def _simulate_sequences(args: argparse.Namespace) -> int:
     from roadside.config import load_profile
     from roadside.dataset.sequences import ensure_sequences
@@ -531,6 +543,18 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--executor", default="ray", choices=("ray", "pool"),
                     help="ray (default) or the process pool of simulate (one machine)")
     pl.set_defaults(func=_study_placement)
+    pd = st_sub.add_parser("placement-detectors", help="record a dataset at each height of study.placement_detectors "
+                                                       "and train YOLO and PointPillars there, --lanes processes "
+                                                       "sharing the jobs (notebook 12 scores them); resumes")
+    pd.add_argument("--profile", default="cpu", help="profile name (configs/NAME.yaml) or YAML path")
+    pd.add_argument("--lanes", type=int, default=2, help="lane processes side by side (one thread each on 2 cores)")
+    pd.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
+                    help="scenario processes recording the datasets (before the lanes start)")
+    pd.add_argument("--poll-s", type=float, default=60.0, help="seconds between the lanes' progress lines")
+    pd.add_argument("--lane", action="store_true", help="run as one lane (what the driver starts)")
+    pd.add_argument("--threads", type=int, default=0, help="torch threads of a lane (0: the profile's)")
+    pd.add_argument("--no-progress", action="store_true", help="no per-epoch progress bars in a lane")
+    pd.set_defaults(func=_study_placement_detectors)
     sc = sub.add_parser("simulate-conditions", help="record the profile's test scenarios under each of its conditions "
                                                     "(conditions.test: clear, fog_V, rain_R, night) into "
                                                     "data/<profile>-cond-<key>/<condition>/; resumes")

@@ -88,7 +88,46 @@ class PlacementConfig:
 
 
 @dataclass(frozen=True)
+class PlacementDetectorsConfig:
+    """The placements whose detectors are trained and scored (``study.placement_detectors``), to measure
+    how well the ground-truth coverage of :class:`PlacementConfig` predicts AP.
+
+    Each of ``heights_m`` is the profile's rig at that pole height (its cameras' pitch and size and its
+    LiDAR as the rig has them): a placement of the grid when the grid holds the rig's pitch, resolution
+    and channels. At each, a frame dataset of ``frames`` frames over ``num_scenarios`` scenarios
+    (``val_scenarios`` and ``test_scenarios`` of them held out; the profile's traffic seed, so every
+    placement sees the same traffic) is recorded, YOLO (the profile's ``detect2d``) is trained for
+    ``camera_epochs`` epochs and PointPillars ``roadside360`` (its z range moved with the LiDAR's
+    height) for ``lidar_steps`` optimiser steps, both budgets fixed so every machine trains the same
+    runs. The paper has no such study; the defaults fit this 2-core CPU (about 1 h for four heights).
+    """
+
+    heights_m: tuple[float, ...] = (3.17, 5.0, 7.0, 10.0)
+    frames: int = 480
+    num_scenarios: int = 8
+    val_scenarios: int = 1
+    test_scenarios: int = 1
+    camera_epochs: int = 6
+    lidar_steps: int = 800
+
+    def __post_init__(self) -> None:
+        _unique(self.heights_m, "heights_m")
+        for h in self.heights_m:
+            _check(0.5 <= h <= 30, "heights_m", f"each must be in [0.5, 30] m, got {h}")
+        _check(1 <= self.num_scenarios <= 64, "num_scenarios", f"must be in [1, 64], got {self.num_scenarios}")
+        _check(self.val_scenarios >= 1 and self.test_scenarios >= 1
+               and self.val_scenarios + self.test_scenarios < self.num_scenarios, "val_scenarios/test_scenarios",
+               f"need at least one val, one test and one train scenario of {self.num_scenarios}, got "
+               f"{self.val_scenarios} val + {self.test_scenarios} test")
+        _check(self.num_scenarios <= self.frames <= 1_000_000, "frames",
+               f"must be in [num_scenarios = {self.num_scenarios}, 1000000], got {self.frames}")
+        _check(1 <= self.camera_epochs <= 1000, "camera_epochs", f"must be in [1, 1000], got {self.camera_epochs}")
+        _check(1 <= self.lidar_steps <= 10_000_000, "lidar_steps", f"must be in [1, 10000000], got {self.lidar_steps}")
+
+
+@dataclass(frozen=True)
 class StudyConfig:
     """Studies beyond the paper (``study:`` in a profile)."""
 
     placement: PlacementConfig = field(default_factory=PlacementConfig)
+    placement_detectors: PlacementDetectorsConfig = field(default_factory=PlacementDetectorsConfig)

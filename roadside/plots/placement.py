@@ -85,3 +85,41 @@ def plot_far_coverage(rows: Sequence[dict], band: str, cfg: PlacementConfig) -> 
     fig.suptitle(f"Vehicles {band} from the pole", fontsize=10)
     fig.tight_layout()
     return fig
+
+
+def plot_ap_against_coverage(lidar_rows: Sequence[dict], camera_rows: Sequence[dict], cfg: PlacementConfig) -> plt.Figure:
+    """Trained detectors against the ground-truth coverage of their rig (``roadside.placement_detectors``):
+    left PointPillars' 3D AP R40 (IoU 0.5 filled, 0.7 hollow) against the LiDAR share, one colour per
+    distance band; right YOLO's COCO AP50 against the camera share (every vehicle within range). Each
+    point is labelled with its pole height; a band without test vehicles (AP None) is left out. Returns the
+    figure."""
+    lidar_rows = [r for r in lidar_rows if r["ap3d_r40_iou05"] is not None and r["ap3d_r40_iou07"] is not None]
+    camera_rows = [r for r in camera_rows if r["camera_ap50"] is not None]
+    fig, (ax_l, ax_c) = plt.subplots(1, 2, figsize=(13, 5.2))
+    bands = list(dict.fromkeys(r["band"] for r in lidar_rows))
+    for i, band in enumerate(bands):
+        sel = [r for r in lidar_rows if r["band"] == band]
+        x = [r["share_lidar"] for r in sel]
+        ax_l.scatter(x, [r["ap3d_r40_iou05"] for r in sel], color=f"C{i}", s=40, label=f"{band} m, IoU 0.5")
+        ax_l.scatter(x, [r["ap3d_r40_iou07"] for r in sel], facecolors="none", edgecolors=f"C{i}", s=40,
+                     label=f"{band} m, IoU 0.7")
+        for r in sel:
+            ax_l.annotate(f"{r['height_m']:g} m", (r["share_lidar"], r["ap3d_r40_iou05"]), fontsize=7,
+                          xytext=(4, 3), textcoords="offset points")
+    ax_l.set_xlabel(f"vehicles seen by the {share_label('share_lidar', cfg)} [%] (placement table)")
+    ax_l.set_ylabel("PointPillars 3D AP R40 [%] (test split)")
+    ax_l.set_title("LiDAR: AP against coverage, by distance band")
+    ax_c.scatter([r["share_camera"] for r in camera_rows], [r["camera_ap50"] for r in camera_rows], color="C3", s=40)
+    for r in camera_rows:
+        ax_c.annotate(f"{r['height_m']:g} m", (r["share_camera"], r["camera_ap50"]), fontsize=8, xytext=(4, 3),
+                      textcoords="offset points")
+    ax_c.set_xlabel(f"vehicles seen by {share_label('share_camera', cfg)} [%] (placement table)")
+    ax_c.set_ylabel("YOLO COCO AP50 [%] (test split, four cameras)")
+    ax_c.set_title("Cameras: AP against coverage (every vehicle within range)")
+    for ax in (ax_l, ax_c):
+        ax.set_xlim(0, 102)
+        ax.set_ylim(0, 102)
+        ax.grid(alpha=0.3)
+    ax_l.legend(fontsize=7, ncol=3, loc="upper center", bbox_to_anchor=(0.5, -0.13))
+    fig.tight_layout()
+    return fig
