@@ -575,8 +575,9 @@ def build_parser() -> argparse.ArgumentParser:
                                       "resumes, and returns finished runs at once")
     tr.add_argument("--profile", default="cpu", help="profile name (configs/NAME.yaml) or YAML path")
     tr.add_argument("--data", help="dataset folder (default: the profile's, simulated first if missing)")
-    tr.add_argument("--lane", default="all", choices=("all", "camera", "lidar"),
-                    help="all: both lanes as two processes (logs in build/logs/); else one lane here")
+    tr.add_argument("--lane", default="all", choices=("all", "shared", "camera", "lidar"),
+                    help="all: two lanes sharing the jobs, as two processes (logs in build/logs/); shared: one such "
+                         "lane here; camera / lidar: only that detector's runs, in order, here")
     tr.add_argument("--threads", type=int, default=0, help="CPU threads of a single lane (0: its default)")
     tr.add_argument("--poll-s", type=float, default=60.0, help="seconds between the lanes' status lines")
     tr.set_defaults(func=_train)

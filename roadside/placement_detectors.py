@@ -9,12 +9,11 @@ moved with the LiDAR, so the network sees the road at every height), each under 
 scored on that dataset's test split with the one evaluator (:func:`score_placement`) and set beside
 the placement table's coverage of the same rig (:func:`ap_coverage_rows`).
 
-Training runs as *jobs*, one per (height, detector), shared by lane processes without a scheduler
-(:func:`train_lane`): a lane takes the next job whose lock file ``LOCKS/<job>.lock`` it can lock
-(``fcntl.flock``, exclusive, non-blocking), trains it and moves on, so two lanes on two cores split
-the list as they go, whatever each job costs. A lock belongs to its process and goes when it dies, so
-a killed lane leaves no stale claim and a restart resumes the job from its last epoch (every run
-folder is keyed by its configuration and data, as :mod:`roadside.training`'s are).
+Training runs as *jobs*, one per (height, detector), shared by lane processes as the main training
+stage's are (:func:`roadside.training.run_shared`, :func:`train_lane`): a lane takes the next job whose
+lock file it can lock, trains it and moves on, so two lanes on two cores split the list as they go,
+whatever each job costs; a killed lane leaves no stale claim and a restart resumes the job from its
+last epoch (every run folder is keyed by its configuration and data).
 :func:`train_placement_detectors` records the datasets first (both cores), then starts the lanes
 (``python -m roadside study placement-detectors --lane``).
 """
@@ -22,8 +21,7 @@ folder is keyed by its configuration and data, as :mod:`roadside.training`'s are
 from __future__ import annotations
 
 import dataclasses
-import fcntl
-import os
+import functools
 import sys
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
@@ -40,7 +38,7 @@ from roadside.detect3d.report import score_predictions, xy_range_of
 from roadside.paths import BUILD_DIR, DATA_DIR
 from roadside.pipeline import camera_predictions, camera_run, lidar_predictions, lidar_run
 from roadside.study.grid import Placement, placement_rig
-from roadside.training import lane_threads, run_lanes
+from roadside.training import TrainJob, lane_threads, run_lanes, run_shared
 
 #: The detectors trained at each placement, in job order (the longer LiDAR jobs first).
 DETECTORS = ("lidar", "camera")
@@ -128,19 +126,8 @@ def job_run(profile: Profile, job: PlacementJob, threads: int = 0, progress: boo
 
 
 def default_lock_dir(profile: Profile) -> Path:
-    return BUILD_DIR / "placement-detectors" / profile.name / "locks"
-
-
-def try_lock(path: Path):
-    """An open file holding an exclusive lock on ``path`` (created), or ``None`` when another process holds it."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle = path.open("a")
-    try:
-        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError:
-        handle.close()
-        return None
-    return handle
+    """``build/locks/placement-detectors/<profile>``: the job locks of the placements' training."""
+    return BUILD_DIR / "locks" / "placement-detectors" / profile.name
 
 
 def train_lane(profile: Profile, lock_dir: str | Path | None = None, threads: int = 0,
@@ -148,20 +135,10 @@ def train_lane(profile: Profile, lock_dir: str | Path | None = None, threads: in
     """Run every job of ``jobs`` (default :func:`placement_jobs`) that no other lane holds, in order,
     each under its lock in ``lock_dir``; a finished job returns at once. Returns the jobs this lane ran
     or found finished (the others were held by another lane when this one reached them)."""
-    lock_dir = Path(lock_dir) if lock_dir is not None else default_lock_dir(profile)
-    done = []
-    for job in jobs if jobs is not None else placement_jobs(profile):
-        handle = try_lock(lock_dir / f"{job.key}.lock")
-        if handle is None:
-            print(f"placement-detectors: {job.key} is held by another lane", flush=True)
-            continue
-        try:
-            print(f"placement-detectors: {job.key} (pid {os.getpid()})", flush=True)
-            job_run(profile, job, threads, progress)
-            done.append(job)
-        finally:
-            handle.close()
-    return done
+    jobs = list(jobs) if jobs is not None else placement_jobs(profile)
+    shared = [TrainJob(j.key, functools.partial(job_run, profile, j, threads, progress)) for j in jobs]
+    done = run_shared(shared, lock_dir if lock_dir is not None else default_lock_dir(profile), "placement-detectors")
+    return [jobs[shared.index(job)] for job, _ in done]
 
 
 def train_placement_detectors(profile: Profile, profile_arg: str, lanes: int = 2, workers: int = 2,

@@ -1,30 +1,35 @@
 """The training stage of ``make reproduce``: every detector the notebooks use, trained before they run.
 
-Two lanes share the machine: the **camera lane** trains the profile's YOLO detector and then the
-Table 3 models (``detect2d.compare``); the **LiDAR lane** trains the PointPillars variants the profile
-names in ``detect3d.trained`` (``roadside360`` first, then the ``paper`` variant and, under ``cpu``, the
-z-fixed and 100 m variants). On a 2-core CPU each lane gets one core and they run side by side:
-neither network keeps two threads busy (two torch threads beside another job wait on each other at
-every op), so two one-thread lanes finish the stage in about the time of the longer lane instead of
-the sum of both. Every run is keyed by its configuration and data (``detect2d.train.profile_run_dir``,
-``detect3d.train.default_run_dir``) and resumes, so an interrupted stage picks up where it stopped
-and a finished one returns at once; notebooks 03-07 then find the same runs through
-:mod:`roadside.pipeline`.
+The stage is a list of **jobs** (:func:`training_jobs`), one per run: the profile's YOLO detector, the
+PointPillars variants of ``detect3d.trained`` (``roadside360`` first) and the Table 3 models
+(``detect2d.compare``). Two **lanes** share the machine, one process and one core each: neither network
+keeps two threads busy (two torch threads beside another job wait on each other at every op), so two
+one-thread lanes side by side finish about twice as fast as one. The lanes share the list without a
+scheduler (:func:`run_shared`): each goes down it and takes every job whose lock file it can lock
+(``fcntl.flock``, exclusive, non-blocking), so a lane that finishes early takes the next job instead
+of idling while the other lane works through a fixed half, and the stage takes about half the sum of
+its jobs rather than the longer of two fixed lists. A lock belongs to its process and goes when it
+dies, so a killed lane leaves no stale claim. Every run is keyed by its configuration and data
+(``detect2d.train.profile_run_dir``, ``detect3d.train.default_run_dir``) and resumes, so an
+interrupted stage picks up where it stopped and a finished one returns at once; notebooks 03-07 then
+find the same runs through :mod:`roadside.pipeline`.
 
-``python -m roadside train --profile cpu`` runs both lanes (each in its own process, logging to
-``build/logs/train-<lane>.log``, a status line per lane every minute); ``--lane camera`` or
-``--lane lidar`` runs one lane in this process.
+``python -m roadside train --profile cpu`` runs the two lanes (each in its own process, logging to
+``build/logs/train-lane<i>.log``, a status line per lane every minute); ``--lane shared`` is one such
+lane in this process, ``--lane camera`` or ``--lane lidar`` trains only that detector's runs here, in order.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import fcntl
 import functools
 import os
 import re
 import subprocess
 import sys
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -32,8 +37,9 @@ from roadside.config import Profile
 from roadside.dataset.pool import die_with_parent
 from roadside.detect2d.train import profile_run_dir, train
 from roadside.detect3d.train import ensure_trained
+from roadside.paths import BUILD_DIR
 
-#: The lanes in the order they are listed; each trains its runs one after the other.
+#: The detectors' own lanes (``--lane camera`` / ``--lane lidar``): each trains that detector's runs in order.
 LANES = ("camera", "lidar")
 
 
@@ -51,17 +57,18 @@ def camera_lane(profile: Profile, data_root: str | Path, threads: int = 0) -> li
     """Train (or return) the profile's camera detector, then each Table 3 model, on ``threads`` CPU
     threads (0: every core; not part of a run's key)."""
 
-    cfg = profile.detect2d
-    configs = [cfg] + [cfg.variant(m) for m in cfg.compare.models]
-    done, seen = [], set()
-    for c in configs:
-        run_dir = profile_run_dir(c, data_root)
-        if run_dir in seen:  # a Table 3 model whose budget is the profile's own is the same run
-            continue
-        seen.add(run_dir)
-        result = train(dataclasses.replace(c, train=dataclasses.replace(c.train, threads=threads)), data_root, run_dir)
-        done.append(LaneRun("camera", c.model_name, Path(result.run_dir), result.train_minutes))
+    done = []
+    for model in (None, *table3_models(profile, data_root)):
+        done += _camera_job(profile, data_root, threads, model)
     return done
+
+
+def table3_models(profile: Profile, data_root: str | Path) -> list[str]:
+    """The Table 3 models (``detect2d.compare.models``) that are runs of their own: one whose budget is the
+    profile's own camera detector's is that run."""
+    cfg = profile.detect2d
+    main_run = profile_run_dir(cfg, data_root)
+    return [m for m in cfg.compare.models if profile_run_dir(cfg.variant(m), data_root) != main_run]
 
 
 def lidar_lane(profile: Profile, data_root: str | Path, threads: int = 0,
@@ -80,15 +87,93 @@ def lidar_lane(profile: Profile, data_root: str | Path, threads: int = 0,
 
 
 def run_lane(lane: str, profile: Profile, data_root: str | Path, threads: int = 0) -> list[LaneRun]:
-    """One lane (``camera`` or ``lidar``) in this process."""
+    """One lane in this process: ``camera`` or ``lidar`` (that detector's runs, in order) or ``shared``
+    (one lane of the shared job list, :func:`shared_lane`)."""
     if lane == "camera":
         return camera_lane(profile, data_root, threads)
     if lane == "lidar":
         return lidar_lane(profile, data_root, threads)
-    raise ValueError(f"lane must be one of {LANES}, got {lane!r}")
+    if lane == "shared":
+        return shared_lane(profile, data_root, threads)
+    raise ValueError(f"lane must be one of {(*LANES, 'shared')}, got {lane!r}")
 
 
-def lane_threads(cores: int | None = None, lanes: int = len(LANES)) -> int:
+@dataclass(frozen=True)
+class TrainJob:
+    """One run of a shared job list: ``key`` (file-name-safe: its lock file's name) and ``run``, the call
+    that trains, resumes or returns it."""
+
+    key: str
+    run: Callable[[], object]
+
+
+def training_jobs(profile: Profile, data_root: str | Path, threads: int = 0) -> list[TrainJob]:
+    """The training stage as jobs, in the order the lanes take them: the profile's YOLO, the PointPillars
+    variants of ``detect3d.trained`` in order, then the Table 3 models (the short runs last, so they fill
+    the gaps at the end). A Table 3 model whose budget is the profile's own is the YOLO job itself."""
+    cfg = profile.detect2d
+    jobs = [TrainJob(f"camera-{cfg.model_name}",
+                     functools.partial(_camera_job, profile, data_root, threads, None))]
+    jobs += [TrainJob(f"lidar-{v}", functools.partial(lidar_lane, profile, data_root, threads, (v,)))
+             for v in profile.detect3d.trained]
+    jobs += [TrainJob(f"camera-table3-{m}", functools.partial(_camera_job, profile, data_root, threads, m))
+             for m in table3_models(profile, data_root)]
+    return jobs
+
+
+def _camera_job(profile: Profile, data_root: str | Path, threads: int, model: str | None) -> list[LaneRun]:
+    c = profile.detect2d if model is None else profile.detect2d.variant(model)
+    result = train(dataclasses.replace(c, train=dataclasses.replace(c.train, threads=threads)), data_root,
+                   profile_run_dir(c, data_root))
+    return [LaneRun("camera", c.model_name, Path(result.run_dir), result.train_minutes)]
+
+
+def try_lock(path: str | Path):
+    """An open file holding an exclusive ``flock`` on ``path`` (created with its folder), or None when
+    another process holds it. Closing the file (or the process ending) releases it."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle = path.open("a")
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        handle.close()
+        return None
+    return handle
+
+
+def run_shared(jobs: Sequence[TrainJob], lock_dir: str | Path, label: str = "train") -> list[tuple[TrainJob, object]]:
+    """Each job of ``jobs`` that no other process holds, in order, under its lock ``lock_dir/<key>.lock``;
+    returns ``(job, what its run returned)`` for the jobs this process ran (a finished run returns at
+    once). A job held by another lane is skipped: that lane finishes it."""
+    done = []
+    for job in jobs:
+        handle = try_lock(Path(lock_dir) / f"{job.key}.lock")
+        if handle is None:
+            print(f"{label}: {job.key} is held by another lane", flush=True)
+            continue
+        try:
+            print(f"{label}: {job.key} (pid {os.getpid()})", flush=True)
+            done.append((job, job.run()))
+        finally:
+            handle.close()
+    return done
+
+
+def default_lock_dir(data_root: str | Path) -> Path:
+    """``build/locks/train/<dataset folder name>``: the job locks of the training stage on that dataset."""
+    return BUILD_DIR / "locks" / "train" / Path(data_root).name
+
+
+def shared_lane(profile: Profile, data_root: str | Path, threads: int = 0,
+                lock_dir: str | Path | None = None) -> list[LaneRun]:
+    """One lane of the shared training stage: every job of :func:`training_jobs` no other lane holds."""
+    jobs = training_jobs(profile, data_root, threads)
+    done = run_shared(jobs, lock_dir if lock_dir is not None else default_lock_dir(data_root))
+    return [run for _, runs in done for run in runs]
+
+
+def lane_threads(cores: int | None = None, lanes: int = 2) -> int:
     """CPU threads per lane when ``lanes`` lanes share ``cores`` cores (at least 1).
 
     >>> lane_threads(2), lane_threads(16), lane_threads(1)
@@ -160,12 +245,13 @@ def run_lanes(commands: dict[str, list[str]], log_dir: str | Path, poll_s: float
 
 
 def train_all(profile_name: str, data_root: str | Path, log_dir: str | Path, cores: int | None = None,
-              poll_s: float = 60.0) -> int:
-    """Both lanes side by side (:func:`run_lanes`), each in a child process ``python -m roadside train
-    --lane L`` with :func:`lane_threads` threads, output to ``log_dir/train-<lane>.log``. Returns 0, or
-    the first non-zero exit status."""
-    threads = lane_threads(cores)
-    print(f"train: {len(LANES)} lanes on {threads} thread(s) each", flush=True)
-    return run_lanes({lane: [sys.executable, "-m", "roadside", "train", "--profile", profile_name, "--data",
-                             str(data_root), "--lane", lane, "--threads", str(threads)] for lane in LANES},
-                     log_dir, poll_s)
+              poll_s: float = 60.0, lanes: int = 2) -> int:
+    """``lanes`` lanes of the shared job list side by side (:func:`run_lanes`), each a child process
+    ``python -m roadside train --lane shared`` with :func:`lane_threads` threads, output to
+    ``log_dir/train-lane<i>.log``. Returns 0, or the first non-zero exit status (every lane tries every
+    job, so when all exit 0 each job was finished by the lane that held it)."""
+    threads = lane_threads(cores, lanes)
+    print(f"train: {lanes} lanes on {threads} thread(s) each, sharing the jobs", flush=True)
+    cmd = [sys.executable, "-m", "roadside", "train", "--profile", profile_name, "--data", str(data_root), "--lane",
+           "shared", "--threads", str(threads)]
+    return run_lanes({f"lane{i}": cmd for i in range(lanes)}, log_dir, poll_s)

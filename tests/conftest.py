@@ -56,3 +56,26 @@ def road_user_set(road_user_profile, tmp_path_factory):
     from roadside.dataset.road_users import ensure_road_user_set
 
     return ensure_road_user_set(road_user_profile, tmp_path_factory.mktemp("users") / "set", workers=1, progress=False)
+
+
+@pytest.fixture
+def hold_lock():
+    """``hold(path)``: another process (a lane elsewhere) takes an exclusive ``flock`` on ``path`` and keeps it
+    until it is killed (by the test, or at teardown); returns that process."""
+    import subprocess
+    import sys
+
+    procs = []
+
+    def hold(path):
+        code = ("import fcntl, sys, time; f = open(sys.argv[1], 'a'); fcntl.flock(f, fcntl.LOCK_EX); "
+                "print('held', flush=True); time.sleep(120)")
+        proc = subprocess.Popen([sys.executable, "-c", code, str(path)], stdout=subprocess.PIPE, text=True)
+        procs.append(proc)
+        assert proc.stdout.readline().strip() == "held"
+        return proc
+
+    yield hold
+    for proc in procs:
+        proc.kill()
+        proc.wait()

@@ -3,9 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import subprocess
-import sys
-import time
 
 import pytest
 
@@ -50,34 +47,8 @@ def test_config_values_out_of_range_are_refused(field, value):
         PlacementDetectorsConfig(**{field: value})
 
 
-def _hold_lock(path):
-    code = ("import fcntl, sys, time; f = open(sys.argv[1], 'a'); fcntl.flock(f, fcntl.LOCK_EX); "
-            "print('held', flush=True); time.sleep(60)")
-    proc = subprocess.Popen([sys.executable, "-c", code, str(path)], stdout=subprocess.PIPE, text=True)
-    assert proc.stdout.readline().strip() == "held"
-    return proc
-
-
-def test_a_lock_held_by_another_process_is_refused_and_freed_when_it_dies(tmp_path):
-    path = tmp_path / "locks" / "h5_lidar.lock"
-    path.parent.mkdir()
-    holder = _hold_lock(path)
-    try:
-        assert pd.try_lock(path) is None
-    finally:
-        holder.kill()
-        holder.wait()
-    for _ in range(50):  # the kernel drops the lock with the process
-        handle = pd.try_lock(path)
-        if handle is not None:
-            break
-        time.sleep(0.1)
-    assert handle is not None
-    handle.close()
-
-
 @pytest.mark.slow
-def test_a_lane_trains_the_jobs_no_other_lane_holds(tmp_path, monkeypatch):
+def test_a_lane_trains_the_jobs_no_other_lane_holds(tmp_path, monkeypatch, hold_lock):
     monkeypatch.setattr(pd, "DATA_DIR", tmp_path / "data")
     base = load_profile("smoke")
     base = dataclasses.replace(base, study=dataclasses.replace(
@@ -85,7 +56,7 @@ def test_a_lane_trains_the_jobs_no_other_lane_holds(tmp_path, monkeypatch):
     jobs = [pd.PlacementJob(3.17, "lidar"), pd.PlacementJob(7.0, "lidar")]
     locks = tmp_path / "locks"
     locks.mkdir()
-    holder = _hold_lock(locks / f"{jobs[1].key}.lock")  # another lane is on the 7 m job
+    holder = hold_lock(locks / f"{jobs[1].key}.lock")  # another lane is on the 7 m job
     try:
         done = pd.train_lane(base, locks, threads=1, jobs=jobs, progress=False)
     finally:

@@ -1,7 +1,17 @@
 import pytest
 
 from roadside.config import load_profile
-from roadside.training import LANES, lane_threads, last_status, run_lane, train_all
+from roadside.training import (
+    LANES,
+    TrainJob,
+    lane_threads,
+    last_status,
+    run_lane,
+    run_shared,
+    train_all,
+    training_jobs,
+    try_lock,
+)
 
 
 def test_lanes_split_the_cores():
@@ -28,8 +38,8 @@ def test_a_failing_lane_fails_the_stage_and_names_its_log(tmp_path, capsys):
     status = train_all(str(tmp_path / "missing.yaml"), tmp_path / "data", tmp_path / "logs", cores=2, poll_s=0.2)
     assert status == 2
     err = capsys.readouterr().err
-    assert "lane failed (exit 2)" in err and "train-camera.log" in err
-    assert "missing.yaml" in (tmp_path / "logs" / "train-camera.log").read_text()
+    assert "lane failed (exit 2)" in err and "train-lane0.log" in err
+    assert "missing.yaml" in (tmp_path / "logs" / "train-lane0.log").read_text()
 
 
 def test_the_lidar_lane_trains_the_profiles_variants_in_order(tmp_path, monkeypatch):
@@ -56,3 +66,45 @@ def _tiny(profile, variant, data, root):
     from roadside.detect3d.train import train
 
     return train(profile, variant, data, root / variant, progress=False)
+
+
+def test_a_lock_held_by_another_process_is_refused_and_freed_when_it_dies(tmp_path, hold_lock):
+    import time
+
+    path = tmp_path / "locks" / "lidar-roadside360.lock"
+    path.parent.mkdir()
+    holder = hold_lock(path)
+    assert try_lock(path) is None
+    holder.kill()
+    holder.wait()
+    for _ in range(50):  # the kernel drops the lock with the process
+        handle = try_lock(path)
+        if handle is not None:
+            break
+        time.sleep(0.1)
+    assert handle is not None
+    handle.close()
+
+
+def test_lanes_sharing_a_list_run_each_job_once_and_skip_the_held_ones(tmp_path, hold_lock):
+    ran = []
+    jobs = [TrainJob(k, lambda k=k: ran.append(k) or k) for k in ("camera-yolov5n", "lidar-roadside360", "lidar-paper")]
+    holder = hold_lock(tmp_path / "lidar-roadside360.lock")  # another lane is training it
+    done = run_shared(jobs, tmp_path)
+    assert [j.key for j, _ in done] == ["camera-yolov5n", "lidar-paper"] and ran == ["camera-yolov5n", "lidar-paper"]
+    holder.kill()
+    holder.wait()
+    assert [j.key for j, _ in run_shared(jobs, tmp_path)] == [j.key for j in jobs]  # free again: this lane takes all
+
+
+def test_the_stage_lists_yolo_then_the_lidar_variants_then_table3(tmp_path):
+    from tests.detect2d.fixtures import write_tiny_dataset
+
+    profile = load_profile("smoke")
+    data = write_tiny_dataset(tmp_path / "data", {"train": 2, "val": 1, "test": 1})
+    keys = [j.key for j in training_jobs(profile, data)]
+    lidar = [f"lidar-{v}" for v in profile.detect3d.trained]
+    # smoke's Table 3 budget is the profile's own, so its yolov5n row is the YOLO job itself
+    table3 = [f"camera-table3-{m}" for m in profile.detect2d.compare.models if m != profile.detect2d.model]
+    assert keys == [f"camera-{profile.detect2d.model_name}", *lidar, *table3]
+    assert len(set(keys)) == len(keys)
