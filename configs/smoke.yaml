@@ -70,6 +70,7 @@ study:
     num_scenarios: 3
     camera_epochs: 1
     lidar_steps: 2
+    min_test_vehicles: 1   # a smoke test split holds a few vehicles
 # Condition test sets (python -m roadside simulate-conditions): the first frame of the one test scenario per condition.
 conditions:
   test: [clear, fog_100, rain_20, night]

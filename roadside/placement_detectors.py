@@ -67,9 +67,9 @@ def placement_of_height(profile: Profile, height_m: float) -> Placement:
 def placement_profile(profile: Profile, height_m: float) -> Profile:
     """``profile`` at pole height ``height_m``: the rig of :func:`placement_of_height`, the dataset of
     ``study.placement_detectors`` (frames and scenarios; the profile's seed and traffic), YOLO's epochs
-    and PointPillars ``roadside360``'s steps from there, and that variant's z range moved by the
-    height change (its floor stays 0.4 m below the road, its ceiling 1.03 m above the LiDAR's level
-    less the same shift), so the network sees what it sees at the profile's height.
+    and PointPillars ``roadside360``'s steps from there, and that variant's z range (LiDAR frame)
+    moved down by the height change, so it keeps the same slab above the road at every height (with
+    the profile's range: from 0.4 m below the road to 4.2 m above it).
 
     >>> from roadside.config import load_profile
     >>> p = placement_profile(load_profile("cpu"), 10.0)
@@ -185,10 +185,12 @@ def score_placement(profile: Profile, height_m: float, progress: bool = True) ->
 BANDS = {"0-30": "0-30m", "30-50": "30-50m", "50-100": "50-100m"}
 
 
-def ap_coverage_rows(scores: Iterable[dict], coverage: Iterable[dict]) -> list[dict]:
+def ap_coverage_rows(scores: Iterable[dict], coverage: Iterable[dict], min_vehicles: int = 20) -> list[dict]:
     """One row per placement and distance band: the detectors' AP beside the placement table's ground-truth
     coverage of the same rig (``coverage``: rows of :func:`roadside.study.placement.pooled`, ``placement``,
-    ``band`` and the ``share_*`` columns as fractions; written here in percent).
+    ``band`` and the ``share_*`` columns as fractions; written here in percent). A band with fewer than
+    ``min_vehicles`` test vehicles inside the detector's field has no row (``roadside360``'s +-51.2 m
+    square holds only its corners' share of the 50-100 m band: an AP over a handful of boxes says nothing).
 
     ``ap3d_*`` / ``apbev_*`` are PointPillars' (band), ``camera_ap50`` YOLO's over every vehicle of the
     test split (no band: the 2D protocol scores by KITTI difficulty, so it repeats on each band's row).
@@ -196,7 +198,7 @@ def ap_coverage_rows(scores: Iterable[dict], coverage: Iterable[dict]) -> list[d
     >>> scores = [{"height_m": 5.0, "placement": "h5_p10_640x480_c64", "lidar_steps": 8, "camera_epochs": 1,
     ...            "lidar": {"ap3d_r40_iou07": {"0-30": 50.0}, "apbev_r40_iou07": {"0-30": 60.0},
     ...                      "ap3d_r40_iou05": {"0-30": 70.0}, "apbev_r40_iou05": {"0-30": 80.0},
-    ...                      "num_gt": {"0-30": 12}}, "camera": {"ap50": 40.0}}]
+    ...                      "num_gt": {"0-30": 120}}, "camera": {"ap50": 40.0}}]
     >>> cov = [{"placement": "h5_p10_640x480_c64", "band": "0-30m", "share_lidar": 0.9, "share_camera": 0.5,
     ...         "share_either": 0.95, "share_both": 0.45}]
     >>> row, = ap_coverage_rows(scores, cov)
@@ -208,7 +210,7 @@ def ap_coverage_rows(scores: Iterable[dict], coverage: Iterable[dict]) -> list[d
     for s in scores:
         for band, name in BANDS.items():
             cov = table.get((s["placement"], name))
-            if cov is None or band not in s["lidar"]["ap3d_r40_iou07"]:
+            if cov is None or band not in s["lidar"]["ap3d_r40_iou07"] or s["lidar"]["num_gt"].get(band, 0) < min_vehicles:
                 continue
             rows.append({"height_m": s["height_m"], "placement": s["placement"], "band": band,
                          **{k: round(100 * float(cov[k]), 2) for k in ("share_lidar", "share_camera", "share_either",

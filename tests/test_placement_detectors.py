@@ -76,7 +76,7 @@ def _score(height, ap05, ap07, ap50):
     return {"height_m": height, "placement": f"h{height:g}_p10_640x480_c64", "lidar_steps": 8, "camera_epochs": 1,
             "lidar": {"ap3d_r40_iou07": dict(zip(bands, ap07)), "apbev_r40_iou07": dict(zip(bands, ap07)),
                       "ap3d_r40_iou05": dict(zip(bands, ap05)), "apbev_r40_iou05": dict(zip(bands, ap05)),
-                      "num_gt": dict.fromkeys(bands, 10)},
+                      "num_gt": {"0-30": 300, "30-50": 80, "50-100": 3}},
             "camera": {"ap50": ap50}}
 
 
@@ -89,11 +89,12 @@ def test_ap_rows_pair_each_band_with_the_same_rigs_coverage():
                 for b, v in zip(("0-30m", "30-50m", "50-100m"), vals)]
     coverage.append({"placement": "h99_p10_640x480_c64", "band": "0-30m", "share_lidar": 1.0, "share_camera": 1.0,
                      "share_either": 1.0, "share_both": 1.0})  # a rig nobody trained: no row
-    rows = pd.ap_coverage_rows(scores, coverage)
-    assert [(r["height_m"], r["band"]) for r in rows] == [(h, b) for h in (3.17, 10.0) for b in ("0-30", "30-50", "50-100")]
-    assert rows[4]["share_lidar"] == 80.0 and rows[4]["ap3d_r40_iou05"] == 60.0 and rows[4]["camera_ap50"] == 50.0
+    rows = pd.ap_coverage_rows(scores, coverage)  # 50-100 m: 3 test vehicles in the field, no row
+    assert [(r["height_m"], r["band"]) for r in rows] == [(h, b) for h in (3.17, 10.0) for b in ("0-30", "30-50")]
+    assert rows[3]["share_lidar"] == 80.0 and rows[3]["ap3d_r40_iou05"] == 60.0 and rows[3]["camera_ap50"] == 50.0
+    assert len(pd.ap_coverage_rows(scores, coverage, min_vehicles=1)) == 6
     corr = pd.coverage_correlation(rows, "share_lidar", "ap3d_r40_iou05")
-    assert corr["points"] == 6 and corr["pearson_r"] > 0.9 and corr["spearman_rho"] == pytest.approx(1.0)
+    assert corr["points"] == 4 and corr["pearson_r"] > 0.9 and corr["spearman_rho"] == pytest.approx(1.0)
     assert pd.coverage_correlation(rows[:2], "share_lidar", "ap3d_r40_iou05")["pearson_r"] is None  # too few points
 
 

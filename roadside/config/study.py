@@ -109,9 +109,12 @@ class PlacementDetectorsConfig:
     test_scenarios: int = 1
     camera_epochs: int = 6
     lidar_steps: int = 800
+    min_test_vehicles: int = 20
 
     def __post_init__(self) -> None:
         _unique(self.heights_m, "heights_m")
+        _check(1 <= self.min_test_vehicles <= 1_000_000, "min_test_vehicles",
+               f"must be in [1, 1000000], got {self.min_test_vehicles}")
         for h in self.heights_m:
             _check(0.5 <= h <= 30, "heights_m", f"each must be in [0.5, 30] m, got {h}")
         _check(1 <= self.num_scenarios <= 64, "num_scenarios", f"must be in [1, 64], got {self.num_scenarios}")

@@ -120,6 +120,7 @@ def plot_ap_against_coverage(lidar_rows: Sequence[dict], camera_rows: Sequence[d
         ax.set_xlim(0, 102)
         ax.set_ylim(0, 102)
         ax.grid(alpha=0.3)
-    ax_l.legend(fontsize=7, ncol=3, loc="upper center", bbox_to_anchor=(0.5, -0.13))
+    if lidar_rows:
+        ax_l.legend(fontsize=7, ncol=3, loc="upper center", bbox_to_anchor=(0.5, -0.13))
     fig.tight_layout()
     return fig
