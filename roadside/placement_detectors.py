@@ -267,11 +267,11 @@ def coverage_correlation(rows: Iterable[dict], share: str = "share_lidar", metri
 
 def correlation_rows(lidar_rows: Sequence[dict], camera_rows: Sequence[dict]) -> list[dict]:
     """How well coverage predicts AP, as table rows (:func:`coverage_correlation`): PointPillars' 3D AP R40
-    at IoU 0.5 and 0.7 against the LiDAR share over every band and placement together (distance drives
+    at IoU 0.5 and 0.7 and its BEV AP R40 at 0.7 against the LiDAR share over every band and placement together (distance drives
     both, so this pools two effects) and within each band across the placements (the rig's effect alone),
     then YOLO's AP50 against the camera share across the placements."""
     out = []
-    for metric in ("ap3d_r40_iou05", "ap3d_r40_iou07"):
+    for metric in ("ap3d_r40_iou05", "ap3d_r40_iou07", "apbev_r40_iou07"):
         out.append({"detector": "PointPillars", "band": "every band", **coverage_correlation(lidar_rows, "share_lidar",
                                                                                              metric)})
         for band in dict.fromkeys(r["band"] for r in lidar_rows):

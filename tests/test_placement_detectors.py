@@ -99,7 +99,8 @@ def test_ap_rows_pair_each_band_with_the_same_rigs_coverage():
 
 
 def test_correlation_rows_pool_the_bands_and_keep_each_band_apart():
-    lidar = [{"band": b, "height_m": h, "share_lidar": s + off, "ap3d_r40_iou05": a + off, "ap3d_r40_iou07": a / 2 + off}
+    lidar = [{"band": b, "height_m": h, "share_lidar": s + off, "ap3d_r40_iou05": a + off, "ap3d_r40_iou07": a / 2 + off,
+              "apbev_r40_iou07": a - 5 + off}
              for b, off in (("0-30", 0.0), ("30-50", -30.0)) for h, s, a in ((3.17, 90, 80), (5, 92, 85), (7, 95, 84))]
     camera = [{"height_m": h, "share_camera": s, "camera_ap50": a} for h, s, a in ((3.17, 40, 50), (5, 50, 55), (7, 60, 52))]
     rows = pd.correlation_rows(lidar, camera)
@@ -107,7 +108,8 @@ def test_correlation_rows_pool_the_bands_and_keep_each_band_apart():
         ("PointPillars", "every band", "ap3d_r40_iou05"), ("PointPillars", "0-30", "ap3d_r40_iou05"),
         ("PointPillars", "30-50", "ap3d_r40_iou05"), ("PointPillars", "every band", "ap3d_r40_iou07"),
         ("PointPillars", "0-30", "ap3d_r40_iou07"), ("PointPillars", "30-50", "ap3d_r40_iou07"),
-        ("YOLO", "all", "camera_ap50")]
+        ("PointPillars", "every band", "apbev_r40_iou07"), ("PointPillars", "0-30", "apbev_r40_iou07"),
+        ("PointPillars", "30-50", "apbev_r40_iou07"), ("YOLO", "all", "camera_ap50")]
     # pooled over bands the distance makes the correlation look strong; within a band it is the rig alone
     assert rows[0]["points"] == 6 and rows[0]["pearson_r"] > 0.95
     assert rows[1]["points"] == 3 and rows[1]["spearman_rho"] == pytest.approx(0.5)

@@ -89,7 +89,8 @@ def plot_far_coverage(rows: Sequence[dict], band: str, cfg: PlacementConfig) -> 
 
 def plot_ap_against_coverage(lidar_rows: Sequence[dict], camera_rows: Sequence[dict], cfg: PlacementConfig) -> plt.Figure:
     """Trained detectors against the ground-truth coverage of their rig (``roadside.placement_detectors``):
-    left PointPillars' 3D AP R40 (IoU 0.5 filled, 0.7 hollow) against the LiDAR share, one colour per
+    left PointPillars' 3D AP R40 (IoU 0.5 filled, 0.7 hollow; BEV AP at 0.7 crosses, where the rows have it)
+    against the LiDAR share, one colour per
     distance band; right YOLO's COCO AP50 against the camera share (every vehicle within range). Each
     point is labelled with its pole height; a band without test vehicles (AP None) is left out. Returns the
     figure."""
@@ -103,11 +104,14 @@ def plot_ap_against_coverage(lidar_rows: Sequence[dict], camera_rows: Sequence[d
         ax_l.scatter(x, [r["ap3d_r40_iou05"] for r in sel], color=f"C{i}", s=40, label=f"{band} m, IoU 0.5")
         ax_l.scatter(x, [r["ap3d_r40_iou07"] for r in sel], facecolors="none", edgecolors=f"C{i}", s=40,
                      label=f"{band} m, IoU 0.7")
+        if all(r.get("apbev_r40_iou07") is not None for r in sel):
+            ax_l.scatter(x, [r["apbev_r40_iou07"] for r in sel], marker="x", color=f"C{i}", s=36,
+                         label=f"{band} m, BEV IoU 0.7")
         for r in sel:
             ax_l.annotate(f"{r['height_m']:g} m", (r["share_lidar"], r["ap3d_r40_iou05"]), fontsize=7,
                           xytext=(4, 3), textcoords="offset points")
     ax_l.set_xlabel(f"vehicles seen by the {share_label('share_lidar', cfg)} [%] (placement table)")
-    ax_l.set_ylabel("PointPillars 3D AP R40 [%] (test split)")
+    ax_l.set_ylabel("PointPillars AP R40 [%] (test split)")
     ax_l.set_title("LiDAR: AP against coverage, by distance band")
     ax_c.scatter([r["share_camera"] for r in camera_rows], [r["camera_ap50"] for r in camera_rows], color="C3", s=40)
     for r in camera_rows:

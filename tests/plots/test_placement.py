@@ -21,3 +21,10 @@ def test_ap_against_coverage_draws_every_band_and_labels_each_height(tmp_path):
     assert sorted(t.get_text() for t in ax_c.texts) == ["10 m", "3.17 m"]
     fig.savefig(tmp_path / "ap.png")
     assert (tmp_path / "ap.png").stat().st_size > 10_000
+
+
+def test_bev_ap_is_drawn_where_the_rows_have_it():
+    lidar = [{"height_m": h, "band": "0-30", "share_lidar": s, "ap3d_r40_iou05": 90.0, "ap3d_r40_iou07": 40.0,
+              "apbev_r40_iou07": 70.0 + h} for h, s in ((3.17, 84.0), (10.0, 88.0))]
+    fig = plot_ap_against_coverage(lidar, [], PlacementConfig())
+    assert fig.axes[0].get_legend_handles_labels()[1] == ["0-30 m, IoU 0.5", "0-30 m, IoU 0.7", "0-30 m, BEV IoU 0.7"]
