@@ -35,7 +35,7 @@ from pathlib import Path
 
 from roadside.config import Profile
 from roadside.dataset.pool import die_with_parent
-from roadside.detect2d.train import profile_run_dir, train
+from roadside.detect2d.train import profile_run_dir, run_settings, train
 from roadside.detect3d.train import ensure_trained
 from roadside.paths import BUILD_DIR
 
@@ -58,17 +58,17 @@ def camera_lane(profile: Profile, data_root: str | Path, threads: int = 0) -> li
     threads (0: every core; not part of a run's key)."""
 
     done = []
-    for model in (None, *table3_models(profile, data_root)):
+    for model in (None, *table3_models(profile)):
         done += _camera_job(profile, data_root, threads, model)
     return done
 
 
-def table3_models(profile: Profile, data_root: str | Path) -> list[str]:
-    """The Table 3 models (``detect2d.compare.models``) that are runs of their own: one whose budget is the
-    profile's own camera detector's is that run."""
+def table3_models(profile: Profile) -> list[str]:
+    """The Table 3 models (``detect2d.compare.models``) that are runs of their own: one whose settings are the
+    profile's own camera detector's (:func:`roadside.detect2d.train.run_settings`) is that run. Told from
+    the configuration alone, so listing the jobs builds no dataset view (two lanes list them at once)."""
     cfg = profile.detect2d
-    main_run = profile_run_dir(cfg, data_root)
-    return [m for m in cfg.compare.models if profile_run_dir(cfg.variant(m), data_root) != main_run]
+    return [m for m in cfg.compare.models if run_settings(cfg.variant(m)) != run_settings(cfg)]
 
 
 def lidar_lane(profile: Profile, data_root: str | Path, threads: int = 0,
@@ -117,7 +117,7 @@ def training_jobs(profile: Profile, data_root: str | Path, threads: int = 0) -> 
     jobs += [TrainJob(f"lidar-{v}", functools.partial(lidar_lane, profile, data_root, threads, (v,)))
              for v in profile.detect3d.trained]
     jobs += [TrainJob(f"camera-table3-{m}", functools.partial(_camera_job, profile, data_root, threads, m))
-             for m in table3_models(profile, data_root)]
+             for m in table3_models(profile)]
     return jobs
 
 

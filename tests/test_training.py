@@ -98,13 +98,25 @@ def test_lanes_sharing_a_list_run_each_job_once_and_skip_the_held_ones(tmp_path,
 
 
 def test_the_stage_lists_yolo_then_the_lidar_variants_then_table3(tmp_path):
-    from tests.detect2d.fixtures import write_tiny_dataset
-
     profile = load_profile("smoke")
-    data = write_tiny_dataset(tmp_path / "data", {"train": 2, "val": 1, "test": 1})
-    keys = [j.key for j in training_jobs(profile, data)]
+    keys = [j.key for j in training_jobs(profile, tmp_path / "no-data-yet")]  # listing reads no data, builds no view
     lidar = [f"lidar-{v}" for v in profile.detect3d.trained]
     # smoke's Table 3 budget is the profile's own, so its yolov5n row is the YOLO job itself
     table3 = [f"camera-table3-{m}" for m in profile.detect2d.compare.models if m != profile.detect2d.model]
     assert keys == [f"camera-{profile.detect2d.model_name}", *lidar, *table3]
     assert len(set(keys)) == len(keys)
+
+
+def test_a_table3_model_is_its_own_job_unless_its_settings_are_the_profiles():
+    import dataclasses
+
+    from roadside.training import table3_models
+
+    cpu, smoke = load_profile("cpu"), load_profile("smoke")
+    # cpu's Table 3 budget (3 epochs, every other frame) differs from YOLOv5n's own 15 epochs: every model is a run
+    assert table3_models(cpu) == list(cpu.detect2d.compare.models)
+    # smoke's is the profile's own budget, so its yolov5n row is the main run
+    assert smoke.detect2d.model not in table3_models(smoke) and len(table3_models(smoke)) == 2
+    wider = dataclasses.replace(smoke, detect2d=dataclasses.replace(
+        smoke.detect2d, train=dataclasses.replace(smoke.detect2d.train, threads=1)))
+    assert table3_models(wider) == table3_models(smoke)  # threads decide how fast, not which run

@@ -97,14 +97,19 @@ class TrainResult:
     view: YoloView
 
 
-def run_signature(cfg: Detect2DConfig, view: YoloView) -> dict:
-    """What must match for a run to be resumed: model, classes, cameras, the data (view fingerprint), training
-    settings except where they run (device, loader workers, CPU threads)."""
+def run_settings(cfg: Detect2DConfig) -> dict:
+    """The configuration part of :func:`run_signature`: model, classes, cameras and the training settings
+    except where they run (device, loader workers, CPU threads). Two configurations with equal settings
+    train the same run on the same dataset, which can be told without building its view."""
     train = to_dict(cfg.train)
     for key in ("device", "workers", "threads"):
         train.pop(key)
-    return {"model": cfg.model, "names": list(cfg.class_names), "cameras": list(cfg.cameras), "train": train,
-            "source": str(view.source), "data": view.fingerprint}
+    return {"model": cfg.model, "names": list(cfg.class_names), "cameras": list(cfg.cameras), "train": train}
+
+
+def run_signature(cfg: Detect2DConfig, view: YoloView) -> dict:
+    """What must match for a run to be resumed: :func:`run_settings` and the data (view source and fingerprint)."""
+    return {**run_settings(cfg), "source": str(view.source), "data": view.fingerprint}
 
 
 def default_run_dir(cfg: Detect2DConfig, view: YoloView) -> Path:
