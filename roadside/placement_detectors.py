@@ -34,11 +34,11 @@ from roadside.config import Profile
 from roadside.dataset.ensure import ensure_dataset
 from roadside.dataset.manifest import dataset_record_fingerprint
 from roadside.detect2d.report import evaluate_cameras
-from roadside.detect3d.report import score_predictions, xy_range_of
+from roadside.detect3d.report import BANDS, score_predictions, xy_range_of
 from roadside.paths import BUILD_DIR, DATA_DIR
 from roadside.pipeline import camera_predictions, camera_run, lidar_predictions, lidar_run
 from roadside.study.grid import Placement, placement_rig
-from roadside.training import TrainJob, lane_threads, run_lanes, run_shared
+from roadside.training import TrainJob, lane_threads, run_lanes, run_shared, with_threads
 
 #: The detectors trained at each placement, in job order (the longer LiDAR jobs first).
 DETECTORS = ("lidar", "camera")
@@ -113,12 +113,7 @@ def placement_jobs(profile: Profile) -> list[PlacementJob]:
 def job_run(profile: Profile, job: PlacementJob, threads: int = 0, progress: bool = True):
     """Train (or resume, or return) the run of ``job`` on its placement's dataset (recorded first when
     missing) on ``threads`` CPU threads (0: the profile's settings); returns the run's ``TrainResult``."""
-    placed = placement_profile(profile, job.height_m)
-    if threads:
-        placed = dataclasses.replace(
-            placed,
-            detect2d=dataclasses.replace(placed.detect2d, train=dataclasses.replace(placed.detect2d.train, threads=threads)),
-            detect3d=dataclasses.replace(placed.detect3d, train=dataclasses.replace(placed.detect3d.train, threads=threads)))
+    placed = with_threads(placement_profile(profile, job.height_m), threads)
     data = ensure_placement_data(profile, job.height_m, workers=1)
     if job.detector == "lidar":
         return lidar_run(placed, data, LIDAR_VARIANT, progress)
@@ -181,10 +176,6 @@ def score_placement(profile: Profile, height_m: float, progress: bool = True) ->
             "camera": {"ap50": float(camera.coco_ap50), "kitti_ap_r40": camera.ap_r40()}}
 
 
-#: Distance bands of the detector scores (``roadside.detect3d.report``) and their names in the placement table.
-BANDS = {"0-30": "0-30m", "30-50": "30-50m", "50-100": "50-100m"}
-
-
 def ap_coverage_rows(scores: Iterable[dict], coverage: Iterable[dict], min_vehicles: int = 20) -> list[dict]:
     """One row per placement and distance band: the detectors' AP beside the placement table's ground-truth
     coverage of the same rig (``coverage``: rows of :func:`roadside.study.placement.pooled`, ``placement``,
@@ -208,7 +199,9 @@ def ap_coverage_rows(scores: Iterable[dict], coverage: Iterable[dict], min_vehic
     table = {(r["placement"], r["band"]): r for r in coverage}
     rows = []
     for s in scores:
-        for band, name in BANDS.items():
+        for name, band in BANDS.items():  # the evaluator's band names are the placement table's
+            if band == "overall":
+                continue
             cov = table.get((s["placement"], name))
             if cov is None or band not in s["lidar"]["ap3d_r40_iou07"] or s["lidar"]["num_gt"].get(band, 0) < min_vehicles:
                 continue

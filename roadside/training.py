@@ -71,14 +71,23 @@ def table3_models(profile: Profile) -> list[str]:
     return [m for m in cfg.compare.models if run_settings(cfg.variant(m)) != run_settings(cfg)]
 
 
+def with_threads(profile: Profile, threads: int) -> Profile:
+    """``profile`` with both detectors' training on ``threads`` CPU threads (0: the profile as it is).
+    Threads are no part of a run's key: they decide how fast a run goes, not which run it is."""
+    if not threads:
+        return profile
+    return dataclasses.replace(
+        profile,
+        detect2d=dataclasses.replace(profile.detect2d, train=dataclasses.replace(profile.detect2d.train, threads=threads)),
+        detect3d=dataclasses.replace(profile.detect3d, train=dataclasses.replace(profile.detect3d.train, threads=threads)))
+
+
 def lidar_lane(profile: Profile, data_root: str | Path, threads: int = 0,
                variants: tuple[str, ...] | None = None) -> list[LaneRun]:
     """Train (or return) PointPillars for each of ``variants`` (None: the profile's ``detect3d.trained``)
     under the profile's budget, on ``threads`` CPU threads (0: the profile's ``detect3d.train.threads``)."""
 
-    if threads:
-        profile = dataclasses.replace(profile, detect3d=dataclasses.replace(
-            profile.detect3d, train=dataclasses.replace(profile.detect3d.train, threads=threads)))
+    profile = with_threads(profile, threads)
     done = []
     for variant in variants or profile.detect3d.trained:
         result = ensure_trained(profile, variant, data_root)
