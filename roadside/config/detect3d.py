@@ -47,7 +47,10 @@ from dataclasses import dataclass, field
 
 from roadside.config.check import ConfigError, check as _check
 from roadside.config.schema import from_dict, to_dict
-from roadside.taxonomy import VEHICLE_TYPES
+from roadside.taxonomy import ROAD_USER_TYPES, VEHICLE_TYPES
+
+#: The one class every vehicle type's anchors stand for (the paper's single class).
+VEHICLE_CLASS = "vehicle"
 
 
 @dataclass(frozen=True)
@@ -101,12 +104,23 @@ class AnchorConfig:
     anchor shapes, not classes. An anchor is positive at axis-aligned BEV IoU ``>= matched_iou`` with
     a box (and the best anchor of every box is positive), negative below ``unmatched_iou``, ignored
     between (the KITTI car thresholds 0.6 / 0.45 of Lang et al.).
+
+    ``road_users`` (beyond the paper; empty by default) adds one class per road-user type
+    (:data:`roadside.taxonomy.ROAD_USER_TYPES`: ``Pedestrian``, ``Cyclist``), each with one anchor size of
+    its own (the median of its training boxes, at the median bottom of those boxes: pedestrians walk on
+    the raised sidewalks) and its own, looser thresholds ``road_user_matched_iou`` /
+    ``road_user_unmatched_iou`` (OpenPCDet's KITTI pedestrian and cyclist values, 0.5 / 0.35). An
+    anchor is matched only with boxes of its own class (class-specific anchors, one score each, as in
+    SECOND's multi-class anchor heads), so a detection's class is its anchor's.
     """
 
     types: tuple[str, ...] = VEHICLE_TYPES
     rotations_rad: tuple[float, ...] = (0.0, math.pi / 2)
     matched_iou: float = 0.6
     unmatched_iou: float = 0.45
+    road_users: tuple[str, ...] = ()
+    road_user_matched_iou: float = 0.5
+    road_user_unmatched_iou: float = 0.35
 
     def __post_init__(self) -> None:
         _check(len(self.types) >= 1 and len(set(self.types)) == len(self.types), "types",
@@ -114,6 +128,40 @@ class AnchorConfig:
         _check(len(self.rotations_rad) >= 1, "rotations_rad", "need at least one rotation")
         _check(0 < self.unmatched_iou <= self.matched_iou <= 1, "matched_iou/unmatched_iou",
                f"need 0 < unmatched <= matched <= 1, got {self.unmatched_iou}, {self.matched_iou}")
+        unknown = [t for t in self.road_users if t not in ROAD_USER_TYPES]
+        _check(not unknown and len(set(self.road_users)) == len(self.road_users), "road_users",
+               f"need distinct types of {', '.join(ROAD_USER_TYPES)}, got {list(self.road_users)}")
+        _check(0 < self.road_user_unmatched_iou <= self.road_user_matched_iou <= 1,
+               "road_user_matched_iou/road_user_unmatched_iou",
+               f"need 0 < unmatched <= matched <= 1, got {self.road_user_unmatched_iou}, {self.road_user_matched_iou}")
+
+    @property
+    def classes(self) -> tuple[str, ...]:
+        """The classes the anchors stand for: ``vehicle`` (every size of ``types``), then each road user.
+
+        >>> AnchorConfig().classes, AnchorConfig(road_users=("Pedestrian", "Cyclist")).classes
+        (('vehicle',), ('vehicle', 'Pedestrian', 'Cyclist'))
+        """
+        return (VEHICLE_CLASS,) + tuple(self.road_users)
+
+    @property
+    def trained_types(self) -> tuple[str, ...]:
+        """The KITTI types trained on: every vehicle type of ``types``, then the road users."""
+        return tuple(self.types) + tuple(self.road_users)
+
+    def class_of_type(self, kitti_type: str) -> str:
+        """The anchor class of a trained KITTI type (``vehicle`` for every vehicle type).
+
+        >>> AnchorConfig(road_users=("Cyclist",)).class_of_type("Van"), AnchorConfig().class_of_type("Cyclist")
+        ('vehicle', 'Cyclist')
+        """
+        return VEHICLE_CLASS if kitti_type in self.types else kitti_type
+
+    def thresholds(self, class_name: str) -> tuple[float, float]:
+        """``(matched_iou, unmatched_iou)`` of a class."""
+        if class_name == VEHICLE_CLASS:
+            return self.matched_iou, self.unmatched_iou
+        return self.road_user_matched_iou, self.road_user_unmatched_iou
 
 
 @dataclass(frozen=True)
@@ -128,7 +176,7 @@ class PillarsVariant:
         max_pillars: P, non-empty pillars kept per training sweep (sampled at random if more).
         max_pillars_infer: P at inference (a 25,000-point sweep never fills it: nothing dropped).
         pfn_channels: C, channels of the Pillar Feature Net output and the pseudo-image.
-        num_classes: the paper's 1 ("vehicle").
+        num_classes: the paper's 1 ("vehicle"); 1 + the road-user classes of ``anchors.road_users``.
         dir_offset_rad: where the direction classifier's two bins split (pi / 4, OpenPCDet's choice).
     """
 
@@ -158,7 +206,9 @@ class PillarsVariant:
         _check(1 <= self.max_pillars <= self.max_pillars_infer, "max_pillars/max_pillars_infer",
                "need 1 <= max_pillars <= max_pillars_infer")
         _check(1 <= self.pfn_channels <= 1024, "pfn_channels", "must be in [1, 1024]")
-        _check(self.num_classes == 1, "num_classes", "only the paper's single class (1) is implemented")
+        _check(self.num_classes == len(self.anchors.classes), "num_classes",
+               f"must equal the anchors' classes {list(self.anchors.classes)} ({len(self.anchors.classes)}: the "
+               f"paper's 1, plus one per anchors.road_users type), got {self.num_classes}")
         nx, ny = self.grid_size
         s = self.backbone.total_stride
         _check(nx % s == 0 and ny % s == 0, "point_cloud_range/voxel_size",
@@ -445,6 +495,28 @@ class Detect3DConfig:
         if name not in VARIANTS:
             raise ConfigError(f"detect3d: unknown variant {name!r} (known: {', '.join(VARIANTS)})")
         return getattr(self, name)
+
+
+#: Anchor settings added with the road-user classes: left out of a variant's key while at their defaults.
+_ROAD_USER_ANCHOR_KEYS = ("road_users", "road_user_matched_iou", "road_user_unmatched_iou")
+
+
+def variant_key(variant: PillarsVariant) -> dict:
+    """A variant as plain data for run keys and signatures: ``to_dict`` with the road-user anchor settings
+    left out while no road user is trained, so vehicle-only runs keep the folders and checkpoints they had
+    before those settings existed.
+
+    >>> "road_users" in variant_key(Roadside360Variant())["anchors"]
+    False
+    >>> v = Roadside360Variant(num_classes=2, anchors=AnchorConfig(road_users=("Pedestrian",)))
+    >>> variant_key(v)["anchors"]["road_users"]
+    ['Pedestrian']
+    """
+    d = to_dict(variant)
+    if not variant.anchors.road_users:
+        for key in _ROAD_USER_ANCHOR_KEYS:
+            d["anchors"].pop(key)
+    return d
 
 
 def variant_from_dict(name: str, data: dict) -> PillarsVariant:

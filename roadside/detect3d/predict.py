@@ -71,6 +71,7 @@ class PillarsDetector:
         grid = anchor_grid(anchors, variant)
         self.anchor_boxes = torch.from_numpy(grid.flat).to(self.device)
         self.anchor_types = np.asarray(grid.types)
+        self.anchor_classes = np.asarray(grid.classes)
         self.last_stage_ms: dict[str, float] = {}
 
     def _compile(self) -> None:
@@ -136,7 +137,8 @@ class PillarsDetector:
 
     @torch.inference_mode()
     def postprocess(self, scores: torch.Tensor, box: torch.Tensor, direction: torch.Tensor) -> Detections3D:
-        """Top-k anchors above the score threshold, decoded, direction applied, rotated BEV NMS."""
+        """Top-k anchors above the score threshold, decoded, direction applied, rotated BEV NMS (class by class
+        when the anchors stand for several classes: a pedestrian beside a car is not suppressed by it)."""
         cfg = self.infer
         top = torch.topk(scores, min(cfg.pre_nms_top_k, scores.numel()))
         sel = top.values > cfg.score_threshold
@@ -144,7 +146,8 @@ class PillarsDetector:
         boxes = decode_boxes(box[idx].double(), self.anchor_boxes[idx].double())
         boxes[:, 6] = apply_direction(boxes[:, 6], direction[idx].argmax(-1), self.variant.dir_offset_rad)
         boxes_np, s_np, idx_np = boxes.cpu().numpy(), s.double().cpu().numpy(), idx.cpu().numpy()
-        keep = nms_bev(boxes_np, s_np, cfg.nms_iou, cfg.max_detections)
+        classes = self.anchor_classes[idx_np % len(self.anchor_classes)]
+        keep = nms_by_class(boxes_np, s_np, classes, cfg.nms_iou, cfg.max_detections)
         types = self.anchor_types[idx_np[keep] % len(self.anchor_types)]
         return Detections3D(boxes=boxes_np[keep], scores=s_np[keep], types=types)
 
@@ -165,6 +168,22 @@ class PillarsDetector:
     def eq10(self, points: np.ndarray) -> np.ndarray:
         """``(M, 9)`` Eq. (10) rows ``[x, y, z, w, l, h, theta, c, s]`` for one sweep."""
         return self(points).eq10()
+
+
+def nms_by_class(boxes: np.ndarray, scores: np.ndarray, classes: np.ndarray, iou: float, max_keep: int) -> np.ndarray:
+    """Rotated BEV NMS within each class, then the ``max_keep`` best of all classes: indices into ``boxes``
+    ``(N, 7)``, by falling score. One class is :func:`~roadside.detect3d.pointpillars.ops.nms_bev` itself.
+
+    >>> b = np.array([[0, 0, 0, 4, 2, 1.5, 0], [0.2, 0, 0, 4, 2, 1.5, 0], [0.1, 0, 0, 0.8, 0.6, 1.7, 0]], float)
+    >>> nms_by_class(b, np.array([0.9, 0.8, 0.7]), np.array(["vehicle", "vehicle", "Pedestrian"]), 0.1, 10).tolist()
+    [0, 2]
+    """
+    names = np.unique(classes)
+    if len(names) <= 1:
+        return nms_bev(boxes, scores, iou, max_keep)
+    kept = np.concatenate([np.flatnonzero(classes == c)[nms_bev(boxes[classes == c], scores[classes == c], iou, max_keep)]
+                           for c in names])
+    return kept[np.argsort(-scores[kept], kind="stable")][:max_keep]
 
 
 def calibration_sweeps(data_root: str | Path, frames: int, split: str = "train") -> list[np.ndarray]:

@@ -44,7 +44,7 @@ from tqdm.auto import tqdm
 
 from roadside.atomic import write_text_atomic, write_with
 from roadside.config import Profile, fingerprint, to_dict
-from roadside.config.detect3d import PillarsVariant
+from roadside.config.detect3d import PillarsVariant, variant_key
 from roadside.dataset.manifest import data_fingerprint
 from roadside.detect3d.pointpillars.anchors import (
     AnchorSet,
@@ -166,7 +166,7 @@ def _loader(frames, batches, budget):
 def run_key(profile: Profile, variant_name: str, data_root: str | Path) -> dict:
     """What decides a run's folder: the variant, the budget (this variant's steps only) and the data."""
     cfg = profile.detect3d
-    return {"variant_name": variant_name, "variant": to_dict(cfg.variant(variant_name)),
+    return {"variant_name": variant_name, "variant": variant_key(cfg.variant(variant_name)),
             "train": _budget_dict(cfg.train), "steps": cfg.train.steps_for(variant_name),
             "data": data_fingerprint(data_root)}
 
@@ -180,7 +180,7 @@ def _budget_dict(budget) -> dict:
 def run_signature(profile: Profile, variant_name: str, frame_ids: list[str], anchors: AnchorSet) -> dict:
     """What decides a run's weights, stored in its checkpoint: a checkpoint resumes only the same run."""
     cfg = profile.detect3d
-    return {"variant_name": variant_name, "variant": to_dict(cfg.variant(variant_name)),
+    return {"variant_name": variant_name, "variant": variant_key(cfg.variant(variant_name)),
             "train": _budget_dict(cfg.train), "steps": cfg.train.steps_for(variant_name),
             "anchors": anchors.to_dict(), "frames_sha256": hashlib.sha256("\n".join(frame_ids).encode()).hexdigest()}
 
@@ -302,7 +302,7 @@ def _train(profile: Profile, variant_name: str, data_root: str | Path, run_dir: 
     frame_ids = subsample_frames(dataset.frame_ids("train"), budget.max_train_frames)
     if not frame_ids:
         raise ValueError(f"{data_root}: the train split is empty")
-    boxes, types = training_boxes(dataset, frame_ids, budget.min_points_per_box)
+    boxes, types = training_boxes(dataset, frame_ids, budget.min_points_per_box, variant.anchors.trained_types)
     anchors = anchor_sizes_from_labels(boxes, types, variant.anchors)
     signature = run_signature(profile, variant_name, frame_ids, anchors)
     model = build_model(variant, anchors, budget.seed).to(dev)

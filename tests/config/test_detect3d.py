@@ -113,3 +113,25 @@ def test_trained_variants_are_checked():
     for bad in ((), ("roadside360", "roadside360"), ("nosuch",)):
         with pytest.raises(ConfigError, match="trained"):
             dataclasses.replace(Detect3DConfig(), trained=bad)
+
+
+def test_road_user_anchor_classes_set_the_number_of_classes_and_stay_out_of_vehicle_keys():
+    from roadside.config.detect3d import AnchorConfig, variant_key
+
+    users = AnchorConfig(road_users=("Pedestrian", "Cyclist"))
+    v = Roadside360Variant(anchors=users, num_classes=3)
+    assert v.anchors.classes == ("vehicle", "Pedestrian", "Cyclist")
+    assert v.anchors.trained_types == ("Car", "Van", "Truck", "Bus", "Pedestrian", "Cyclist")
+    assert v.anchors.thresholds("Pedestrian") == (0.5, 0.35) and v.anchors.thresholds("vehicle") == (0.6, 0.45)
+    with pytest.raises(ConfigError, match="num_classes"):
+        Roadside360Variant(anchors=users)  # 1 class for 3 anchor classes
+    with pytest.raises(ConfigError, match="road_users"):
+        AnchorConfig(road_users=("Tram",))
+    with pytest.raises(ConfigError, match="road_user_matched_iou"):
+        AnchorConfig(road_user_matched_iou=0.2, road_user_unmatched_iou=0.3)
+    # a vehicle-only variant's key is what it was before the road-user settings existed
+    plain = variant_key(Roadside360Variant())
+    assert set(plain["anchors"]) == {"types", "rotations_rad", "matched_iou", "unmatched_iou"}
+    assert variant_key(v)["anchors"]["road_users"] == ["Pedestrian", "Cyclist"]
+    assert variant_from_dict("roadside360", to_dict(v)) == v
+    assert variant_from_dict("roadside360", plain) == Roadside360Variant()

@@ -95,6 +95,30 @@ def test_tiny_overfit_detects_the_boxes(tmp_path):
     np.testing.assert_allclose(back.lidar_boxes(ds.calib("000000").Tr_velo_to_cam)[:, :3], found.boxes[:, :3], atol=0.006)
 
 
+@pytest.mark.slow
+def test_tiny_overfit_with_a_pedestrian_class_finds_each_class_as_itself(tmp_path):
+    root = write_synthetic_kitti(tmp_path / "one", {"train": 1, "test": 1}, seed=5, vehicles=4, max_distance_m=11.0,
+                                 pedestrians=4)
+    profile = small_profile(epochs=60, batch_size=1, augment=False, lr=0.005, road_users=("Pedestrian",))
+    res = train(profile, "roadside360", root, tmp_path / "run", progress=False)
+    det = PillarsDetector.from_checkpoint(res.model_path)
+    assert det.anchors.class_names == ("vehicle", "Pedestrian")
+    ds = KittiDataset(root)
+    gt = frame_boxes(ds, "000000", types=("Car", "Van", "Truck", "Bus", "Pedestrian"))
+    assert (gt.types == "Pedestrian").sum() >= 3 and (gt.types != "Pedestrian").sum() >= 3
+    found = det(ds.points("000000"))
+    people = found.types == "Pedestrian"
+    for is_person in (True, False):
+        truth = gt.boxes[(gt.types == "Pedestrian") == is_person]
+        same = found.boxes[people == is_person][: 3 * len(truth)]
+        other = found.boxes[(people != is_person) & (found.scores > 0.3)]
+        assert np.all(_best_iou(truth, same) >= 0.3), (is_person, _best_iou(truth, same))
+        assert len(other) == 0 or np.all(_best_iou(truth, other) < 0.1)  # no confident box of the other class on it
+    # a vehicle-only model's run folder and anchors are untouched by the road-user settings
+    plain = train(small_profile(epochs=1), "roadside360", root, tmp_path / "plain", progress=False)
+    assert "classes" not in load_torch(plain.model_path)["anchors"]
+
+
 def test_a_failing_compile_falls_back_to_eager(synthetic_kitti, tmp_path, monkeypatch):
     import dataclasses
 

@@ -1,14 +1,15 @@
 """Training and evaluation samples: frames read through ``KittiDataset``, augmented, pillared, assigned.
 
 A sample is one sweep (``velodyne/ID.bin``) with its ``label_velo`` boxes in the lidar frame,
-the vehicles among them (``Car Van Truck Bus``) that had at least ``min_points_per_box`` LiDAR
-returns (``meta/ID.json``). Augmentation draws from a generator seeded by ``(seed, epoch, index)``,
+the vehicles among them (``Car Van Truck Bus``), and the road users the variant's anchors name, that had
+at least ``min_points_per_box`` LiDAR returns (``meta/ID.json``). Augmentation draws from a generator seeded by ``(seed, epoch, index)``,
 so a sample is the same whatever the worker, the order or a resume.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -18,7 +19,7 @@ import torch
 from roadside.config.detect3d import AugmentConfig, PillarsVariant
 from roadside.detect3d.pointpillars.anchors import AnchorGrid
 from roadside.detect3d.pointpillars.ops import build_pillars
-from roadside.detect3d.pointpillars.targets import aligned_bev, assign_targets
+from roadside.detect3d.pointpillars.targets import aligned_bev, assign_class_targets
 from roadside.kitti.dataset import KittiDataset
 from roadside.kitti.errors import KittiFormatError
 from roadside.taxonomy import VEHICLE_TYPES
@@ -33,21 +34,24 @@ class FrameBoxes:
     num_points: np.ndarray
 
 
-def frame_boxes(dataset: KittiDataset, frame_id: str, min_points: int = 1) -> FrameBoxes:
-    """The vehicle boxes of ``label_velo/ID.txt`` with at least ``min_points`` LiDAR returns, lidar frame."""
+def frame_boxes(dataset: KittiDataset, frame_id: str, min_points: int = 1,
+                types: Sequence[str] = VEHICLE_TYPES) -> FrameBoxes:
+    """The boxes of ``label_velo/ID.txt`` of ``types`` (default the vehicles) with at least ``min_points`` LiDAR
+    returns, lidar frame."""
     labels = dataset.labels(frame_id, "velo")
     meta = dataset.meta(frame_id)
     if meta.num_lidar_points.shape[0] != len(labels):
         raise KittiFormatError(dataset.training / "meta" / f"{frame_id}.json",
                                f"{meta.num_lidar_points.shape[0]} objects, but label_velo/{frame_id}.txt has {len(labels)}")
     boxes = labels.lidar_boxes(dataset.calib(frame_id).Tr_velo_to_cam)
-    keep = np.isin(labels.type, VEHICLE_TYPES) & (meta.num_lidar_points >= min_points)
+    keep = np.isin(labels.type, list(types)) & (meta.num_lidar_points >= min_points)
     return FrameBoxes(boxes=boxes[keep], types=labels.type[keep], num_points=meta.num_lidar_points[keep])
 
 
-def training_boxes(dataset: KittiDataset, frame_ids: list[str], min_points: int = 1) -> tuple[np.ndarray, np.ndarray]:
-    """All training vehicles of ``frame_ids`` (for anchor sizes): ``(M, 7)`` boxes and ``(M,)`` types."""
-    parts = [frame_boxes(dataset, f, min_points) for f in frame_ids]
+def training_boxes(dataset: KittiDataset, frame_ids: list[str], min_points: int = 1,
+                   types: Sequence[str] = VEHICLE_TYPES) -> tuple[np.ndarray, np.ndarray]:
+    """All training boxes of ``types`` in ``frame_ids`` (for anchor sizes): ``(M, 7)`` boxes and ``(M,)`` types."""
+    parts = [frame_boxes(dataset, f, min_points, types) for f in frame_ids]
     if not parts:
         return np.zeros((0, 7)), np.zeros(0, dtype="<U16")
     return np.concatenate([p.boxes for p in parts]), np.concatenate([p.types for p in parts])
@@ -126,6 +130,7 @@ class PillarFrames(torch.utils.data.Dataset):
         self.variant = variant
         self.grid = grid
         self.aligned = aligned_bev(grid.anchors)
+        self.thresholds = {c: variant.anchors.thresholds(c) for c in variant.anchors.classes}
         self.augment_config = augment_config
         self.seed = seed
         self.min_points = min_points_per_box
@@ -137,17 +142,19 @@ class PillarFrames(torch.utils.data.Dataset):
         index, epoch = (key, 0) if isinstance(key, (int, np.integer)) else key
         frame_id = self.frame_ids[index]
         points = self.dataset.points(frame_id)
-        boxes = frame_boxes(self.dataset, frame_id, self.min_points).boxes
+        v = self.variant
+        found = frame_boxes(self.dataset, frame_id, self.min_points, v.anchors.trained_types)
+        boxes = found.boxes
         rng = None
         if self.augment_config is not None:
             rng = np.random.default_rng((self.seed, epoch, index))
             points, boxes = augment(points, boxes, self.augment_config, rng)
-        boxes = boxes[boxes_in_range(boxes, self.variant.point_cloud_range)]
-        v = self.variant
+        inside = boxes_in_range(boxes, v.point_cloud_range)
+        boxes = boxes[inside]
+        classes = np.array([v.anchors.class_of_type(str(t)) for t in found.types[inside]], dtype=object)
         pillars = build_pillars(points, v.point_cloud_range, v.voxel_size, v.max_points_per_pillar,
                                 v.max_pillars if rng is not None else v.max_pillars_infer, rng)
-        targets = assign_targets(self.grid, boxes, v.anchors.matched_iou, v.anchors.unmatched_iou,
-                                 v.dir_offset_rad, self.aligned)
+        targets = assign_class_targets(self.grid, boxes, classes, self.thresholds, v.dir_offset_rad, self.aligned)
         return {"frame_id": frame_id, "points": pillars.points, "num_points": pillars.num_points,
                 "coords": pillars.coords, "labels": targets.labels, "pos_index": targets.pos_index,
                 "box_targets": targets.box_targets, "dir_targets": targets.dir_targets, "gt_boxes": boxes}

@@ -143,3 +143,65 @@ def assign_targets(
     anchors = grid.flat[pos_index].astype(np.float64)
     targets = encode_boxes(gt[pos_box], anchors).astype(np.float32)
     return Targets(labels, pos_index, pos_box, targets, direction_bins(gt[pos_box, 6], dir_offset))
+
+
+def assign_class_targets(
+    grid: AnchorGrid,
+    gt_boxes: np.ndarray,
+    gt_classes: np.ndarray,
+    thresholds: dict[str, tuple[float, float]],
+    dir_offset: float,
+    aligned_anchors: np.ndarray | None = None,
+) -> Targets:
+    """:func:`assign_targets` class by class: each class's anchors (``grid.classes``) against its own boxes at
+    its own ``(matched, unmatched)`` thresholds; every other box is background for them.
+
+    With one class this is :func:`assign_targets` itself (the same targets, bit for bit).
+
+    Args:
+        grid: the anchors, with ``classes`` per anchor of a cell.
+        gt_boxes: ``(G, 7)`` boxes, lidar frame. gt_classes: ``(G,)`` class of each (names of ``grid.classes``).
+        thresholds: class -> ``(matched_iou, unmatched_iou)``.
+        dir_offset, aligned_anchors: as for :func:`assign_targets`.
+
+    Returns:
+        :class:`Targets` over all anchors; ``pos_box`` indexes ``gt_boxes``.
+
+    >>> from roadside.detect3d.pointpillars.anchors import AnchorSet, anchor_grid
+    >>> from roadside.config.detect3d import Roadside360Variant
+    >>> a = AnchorSet(("Car", "Pedestrian"), np.array([[4.5, 1.8, 1.5], [0.8, 0.6, 1.7]]), -3.17,
+    ...               np.array([0.0, np.pi / 2]), classes=("vehicle", "Pedestrian"))
+    >>> g = anchor_grid(a, Roadside360Variant())
+    >>> gt = np.array([[10.3, 5.3, -2.4, 4.5, 1.8, 1.5, 0.0], [3.3, 3.3, -2.3, 0.8, 0.6, 1.7, 0.0]])
+    >>> t = assign_class_targets(g, gt, np.array(["vehicle", "Pedestrian"]),
+    ...                          {"vehicle": (0.6, 0.45), "Pedestrian": (0.5, 0.35)}, np.pi / 4)
+    >>> sorted({g.classes[i % 4] + ":" + str(b) for i, b in zip(t.pos_index, t.pos_box)})
+    ['Pedestrian:1', 'vehicle:0']
+    """
+    names = tuple(dict.fromkeys(grid.classes)) if grid.classes else ()
+    gt = np.asarray(gt_boxes, dtype=np.float64).reshape(-1, 7)
+    gt_classes = np.asarray(gt_classes).reshape(-1)
+    if aligned_anchors is None:
+        aligned_anchors = aligned_bev(grid.anchors)
+    if len(names) <= 1:
+        matched, unmatched = thresholds[names[0]] if names else next(iter(thresholds.values()))
+        return assign_targets(grid, gt, matched, unmatched, dir_offset, aligned_anchors)
+    a = grid.num_per_cell
+    labels = np.zeros((grid.flat.shape[0] // a, a), dtype=np.int8)
+    parts = []
+    cell_classes = np.asarray(grid.classes)
+    for name in names:
+        cols = np.flatnonzero(cell_classes == name)
+        sub = AnchorGrid(anchors=grid.anchors[:, :, cols], x_centres=grid.x_centres, y_centres=grid.y_centres,
+                         types=tuple(grid.types[c] for c in cols), classes=(name,) * len(cols))
+        boxes_of = np.flatnonzero(gt_classes == name)
+        matched, unmatched = thresholds[name]
+        t = assign_targets(sub, gt[boxes_of], matched, unmatched, dir_offset, aligned_anchors[:, :, cols])
+        labels[:, cols] = t.labels.reshape(-1, len(cols))
+        full = (t.pos_index // len(cols)) * a + cols[t.pos_index % len(cols)]
+        parts.append((full, boxes_of[t.pos_box], t.box_targets, t.dir_targets))
+    pos_index = np.concatenate([p[0] for p in parts]).astype(np.int64)
+    order = np.argsort(pos_index)
+    return Targets(labels.reshape(-1), pos_index[order], np.concatenate([p[1] for p in parts]).astype(np.int64)[order],
+                   np.concatenate([p[2] for p in parts]).astype(np.float32).reshape(-1, 7)[order],
+                   np.concatenate([p[3] for p in parts]).astype(np.int64)[order])

@@ -113,3 +113,46 @@ def test_direction_restores_the_half_turn():
         got = apply_direction(yaw + shift, bins, off)
         np.testing.assert_allclose(np.cos(got - yaw), 1.0, atol=1e-9)
         assert got.min() >= -np.pi and got.max() < np.pi
+
+
+def test_class_targets_match_each_class_with_its_own_anchors_and_equal_the_plain_ones_for_one_class():
+    from roadside.detect3d.pointpillars.targets import assign_class_targets
+
+    a = AnchorSet(("Car", "Pedestrian"), np.array([[4.5, 1.8, 1.5], [0.8, 0.6, 1.7]]), ROAD,
+                  np.array([0.0, np.pi / 2]), classes=("vehicle", "Pedestrian"), bottom_z=np.array([ROAD, ROAD + 0.15]))
+    grid = anchor_grid(a, Roadside360Variant())
+    assert grid.classes == ("vehicle", "vehicle", "Pedestrian", "Pedestrian")
+    gt = np.array([[10.3, 5.3, -2.4, 4.5, 1.8, 1.5, 0.0], [3.3, 3.3, -2.2, 0.8, 0.6, 1.7, 0.3],
+                   [-7.1, 2.2, -2.2, 0.7, 0.6, 1.8, 1.0]])
+    classes = np.array(["vehicle", "Pedestrian", "Pedestrian"])
+    t = assign_class_targets(grid, gt, classes, {"vehicle": (0.6, 0.45), "Pedestrian": (0.5, 0.35)}, np.pi / 4)
+    cls_of_anchor = np.asarray(grid.classes)[t.pos_index % 4]
+    assert set(t.pos_box[cls_of_anchor == "Pedestrian"]) == {1, 2}  # every person gets a person anchor
+    assert set(t.pos_box[cls_of_anchor == "vehicle"]) == {0}  # and never a vehicle anchor
+    assert np.all(t.labels[t.pos_index] == 1) and (t.labels == 1).sum() == len(t.pos_index)
+    assert np.all(np.diff(t.pos_index) > 0)
+    # the regression targets are the plain encoding against each positive's own anchor
+    np.testing.assert_allclose(t.box_targets, encode_boxes(gt[t.pos_box], grid.flat[t.pos_index].astype(np.float64)),
+                               rtol=1e-5, atol=1e-5)
+    # a person anchor's z sits on its own bottom
+    assert grid.anchors[0, 0, 2, 2] == pytest.approx(ROAD + 0.15 + 1.7 / 2)
+    # one class: assign_targets itself
+    plain_grid = anchor_grid(_set(), Roadside360Variant())
+    vehicles = np.array([[10.3, 5.3, -2.4, 4.5, 1.8, 1.5, 0.0], [-20.0, 1.7, -1.6, 12.0, 2.5, 3.2, 1.6]])
+    one = assign_class_targets(plain_grid, vehicles, np.array(["vehicle"] * 2), {"vehicle": (0.6, 0.45)}, np.pi / 4)
+    ref = assign_targets(plain_grid, vehicles, 0.6, 0.45, np.pi / 4)
+    for field in ("labels", "pos_index", "pos_box", "box_targets", "dir_targets"):
+        np.testing.assert_array_equal(getattr(one, field), getattr(ref, field))
+
+
+def test_a_road_user_anchor_set_round_trips_and_a_vehicle_set_keeps_its_old_keys():
+    boxes = np.array([[10, 0, -2.4, 4.4, 1.8, 1.5, 0], [5, 5, -2.1, 0.7, 0.6, 1.7, 0], [6, 5, -2.1, 1.8, 0.6, 1.7, 0]])
+    types = np.array(["Car", "Pedestrian", "Cyclist"])
+    a = anchor_sizes_from_labels(boxes, types, AnchorConfig(road_users=("Pedestrian", "Cyclist")))
+    assert a.class_names == ("vehicle", "Pedestrian", "Cyclist") and a.num_per_cell == 6
+    back = AnchorSet.from_dict(a.to_dict())
+    assert back.to_dict() == a.to_dict() and back.cell_classes() == a.cell_classes()
+    np.testing.assert_allclose(back.boxes(), a.boxes())
+    plain = anchor_sizes_from_labels(boxes[:1], types[:1], AnchorConfig())
+    assert set(plain.to_dict()) == {"types", "sizes", "road_z", "rotations"}
+    assert plain.class_names == ("vehicle",)
