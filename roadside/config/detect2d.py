@@ -22,7 +22,7 @@ from pathlib import Path
 
 from roadside.config.check import check as _check
 from roadside.config.schema import to_dict
-from roadside.taxonomy import VEHICLE_TYPES
+from roadside.taxonomy import ROAD_USER_TYPES, VEHICLE_TYPES
 
 #: The paper's single class: every motor vehicle (KITTI types Car, Van, Truck, Bus) is a "vehicle".
 SINGLE_CLASS_NAME = "vehicle"
@@ -241,6 +241,8 @@ class Detect2DConfig:
             for comparisons ``yolov8n``, ``yolo11n``...; or a path to a model YAML file.
         single_class: the paper's one class ``vehicle`` for every KITTI vehicle type; False trains
             one class per type of :data:`roadside.taxonomy.VEHICLE_TYPES`.
+        road_users: also learn ``Pedestrian`` and ``Cyclist`` (:data:`roadside.taxonomy.ROAD_USER_TYPES`), one
+            class each after the vehicle class(es) (beyond the paper; off: the paper's vehicle detector).
         cameras: the cameras whose images make up the dataset (each image is one sample).
         train: :class:`Train2DConfig`.
         infer: :class:`Infer2DConfig`.
@@ -249,6 +251,7 @@ class Detect2DConfig:
 
     model: str = "yolov5s"
     single_class: bool = True
+    road_users: bool = False
     cameras: tuple[int, ...] = (0, 1, 2, 3)
     train: Train2DConfig = field(default_factory=Train2DConfig)
     infer: Infer2DConfig = field(default_factory=Infer2DConfig)
@@ -277,8 +280,13 @@ class Detect2DConfig:
 
     @property
     def class_names(self) -> tuple[str, ...]:
-        """Class id -> name: ``('vehicle',)`` or the KITTI vehicle types."""
-        return (SINGLE_CLASS_NAME,) if self.single_class else VEHICLE_TYPES
+        """Class id -> name: ``('vehicle',)`` or the KITTI vehicle types, then the road users when learnt.
+
+        >>> Detect2DConfig(road_users=True).class_names
+        ('vehicle', 'Pedestrian', 'Cyclist')
+        """
+        vehicles = (SINGLE_CLASS_NAME,) if self.single_class else VEHICLE_TYPES
+        return vehicles + (ROAD_USER_TYPES if self.road_users else ())
 
     @property
     def num_classes(self) -> int:
@@ -301,6 +309,8 @@ class Detect2DConfig:
 
     def class_of_type(self, kitti_type: str) -> int | None:
         """Class id of a KITTI object type, or None for a type the detector does not learn (``DontCare``...)."""
+        if self.road_users and kitti_type in ROAD_USER_TYPES:
+            return self.class_names.index(kitti_type)
         if kitti_type not in VEHICLE_TYPES:
             return None
         return 0 if self.single_class else VEHICLE_TYPES.index(kitti_type)

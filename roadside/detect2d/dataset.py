@@ -14,9 +14,10 @@ the view is a folder of symbolic links to them beside the label files it writes:
 Each camera image is one sample; with ``frame_step`` (``val_frame_step``) above 1 only every that
 many frames of ``train`` (``val``) are in the view (the test split stays whole). Camera K's boxes
 come from ``label_K``, read through :class:`roadside.kitti.dataset.KittiDataset`. The class of a line is the paper's single
-``vehicle`` (every KITTI vehicle type) or, with ``single_class=False``, one class per type; the
+``vehicle`` (every KITTI vehicle type) or, with ``single_class=False``, one class per type, and with
+``road_users=True`` ``Pedestrian`` and ``Cyclist`` after them; the
 KITTI type of every line stays in ``objects.csv`` either way, so multi-class work needs no new
-conversion of the source. ``DontCare`` and non-vehicle rows are not written (ultralytics has
+conversion of the source. ``DontCare`` rows and types the detector does not learn are not written (ultralytics has
 no ignore regions) and are counted in ``view.json``.
 
 The view is rebuilt only when its fingerprint changes (the source folder, its split files and
@@ -192,10 +193,11 @@ def _fingerprint(ds: KittiDataset, cfg: Detect2DConfig, splits: list[str]) -> st
 
 
 def default_view_dir(dataset_root: str | Path, cfg: Detect2DConfig) -> Path:
-    """``build/detect2d/views/<dataset name>-<hash of its path>-<classes>-c<cameras>[-s<train>x<val> frame steps]``."""
+    """``build/detect2d/views/<dataset name>-<hash of its path>-<classes>[-users]-c<cameras>[-s<train>x<val> frame
+    steps]`` (``-users``: the road users are classes too)."""
     root = Path(dataset_root).resolve()
     tag = hashlib.sha256(str(root).encode()).hexdigest()[:8]
-    classes = "1class" if cfg.single_class else "types"
+    classes = ("1class" if cfg.single_class else "types") + ("-users" if cfg.road_users else "")
     steps = (cfg.train.frame_step, cfg.train.val_frame_step)
     step = "" if steps == (1, 1) else f"-s{steps[0]}x{steps[1]}"
     return BUILD_DIR / "detect2d" / "views" / f"{root.name}-{tag}-{classes}-c{''.join(map(str, cfg.cameras))}{step}"

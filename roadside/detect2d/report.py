@@ -29,6 +29,7 @@ from roadside.detect2d.predict import Detector, predict_dataset
 from roadside.detect2d.runtime import resolve_precision
 from roadside.detect2d.speed import Variant, time_variant
 from roadside.digest import file_sha256
+from roadside.evaluate.classes import ClassSpec, evaluated_classes
 from roadside.evaluate.coco_ap import coco_ap
 from roadside.evaluate.evaluator import (
     Evaluation,
@@ -92,15 +93,16 @@ def _frames(dataset_root: str | Path, pred_root: str | Path, split: str, cameras
 
 
 def evaluate_cameras(dataset_root: str | Path, pred_root: str | Path, split: str, cameras: Sequence[int] = (0, 1, 2, 3),
-                     config: EvalConfig = EvalConfig()) -> Evaluation:
+                     config: EvalConfig = EvalConfig(), classes: Sequence[ClassSpec] | None = None) -> Evaluation:
     """2D evaluation of ``pred_root/label_K`` against ``label_K`` over the given cameras together.
 
     Every camera image of the split is one frame of :func:`~roadside.evaluate.evaluator.evaluate`
-    (KITTI difficulty from ``label_K``); ``source`` names the folders, split and cameras.
+    (KITTI difficulty from ``label_K``; ``classes``: the evaluator's default from ``config`` when None);
+    ``source`` names the folders, split and cameras.
     """
 
     gt, pred, _ = _frames(dataset_root, pred_root, split, cameras)
-    ev = evaluate(gt, pred, "2d", difficulty="kitti", config=config)
+    ev = evaluate(gt, pred, "2d", difficulty="kitti", config=config, classes=classes)
     return dataclasses.replace(ev, source={"gt": str(dataset_root), "pred": str(pred_root), "split": split,
                                            "cameras": list(cameras), "labels": "label_K"})
 
@@ -133,6 +135,43 @@ def ap_by_height(dataset_root: str | Path, pred_root: str | Path, split: str, cf
         rows.append({"band": band_name(low, high), "num_gt": n, "ap50": r.ap50, "ap50_95": r.ap50_95,
                      "max_recall50": float(r.recall[0] * 100) if n else float("nan")})
     return rows
+
+
+def ap50_by_class(dataset_root: str | Path, pred_root: str | Path, split: str, cameras: Sequence[int],
+                  class_names: Sequence[str], min_height_px: float = 25.0) -> dict[str, dict]:
+    """COCO AP50 of each class over its ground-truth boxes of at least ``min_height_px`` pixels, the cameras together.
+
+    For class ``c`` (a name of :func:`roadside.evaluate.classes.evaluated_classes` with road users) the counted
+    ground truth is every box of a member type at least ``min_height_px`` tall (as labelled); smaller members,
+    neighbouring types (``Person_sitting`` for pedestrians) and ``DontCare`` rows are crowd regions (a detection on
+    them neither hits nor counts against); boxes of other classes are not ground truth for ``c``. Only
+    detections claiming ``c`` (their ``type``) are scored.
+
+    Returns:
+        class -> ``{"ap50": percent, "num_gt": counted boxes}`` (AP None without any counted box).
+    """
+    specs = {s.name: s for s in evaluated_classes(per_type=False, road_users=True)}
+    gt, pred, _ = _frames(dataset_root, pred_root, split, cameras)
+    out = {}
+    for name in class_names:
+        spec = specs[name]
+        g_boxes, crowd, d_boxes, d_scores, n = [], [], [], [], 0
+        for g, p in zip(gt, pred):
+            validity = spec.gt_validity(g.type)
+            dontcare = np.char.lower(np.asarray(g.type, dtype=str)) == "dontcare"
+            boxes = np.asarray(g.bbox, float).reshape(-1, 4)
+            tall = (boxes[:, 3] - boxes[:, 1]) >= min_height_px
+            counted = (validity == 1) & tall
+            keep = counted | (validity >= 0) | dontcare
+            g_boxes.append(boxes[keep])
+            crowd.append(~counted[keep])
+            n += int(counted.sum())
+            claim = spec.is_detection(p.type)
+            d_boxes.append(np.asarray(p.bbox, float).reshape(-1, 4)[claim])
+            d_scores.append(np.asarray(p.score, float).reshape(-1)[claim])
+        ap = coco_ap(g_boxes, d_boxes, d_scores, gt_crowd=crowd).ap50 if n else None
+        out[name] = {"ap50": None if ap is None else round(float(ap), 2), "num_gt": n}
+    return out
 
 
 def speed(weights: str | Path, infer: Infer2DConfig, images: Sequence[np.ndarray], repeats: int = 8) -> dict:

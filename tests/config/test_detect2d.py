@@ -88,3 +88,15 @@ def test_table3_variants_share_everything_but_model_and_budget():
         assert dataclasses.replace(v.train, epochs=cfg.train.epochs, time_hours=cfg.train.time_hours,
                                    frame_step=cfg.train.frame_step) == cfg.train
         assert v.infer == cfg.infer and v.cameras == cfg.cameras
+
+
+def test_road_users_are_classes_after_the_vehicle_classes():
+    from roadside.config.detect2d import Detect2DConfig
+
+    users = Detect2DConfig(road_users=True)
+    assert users.class_names == ("vehicle", "Pedestrian", "Cyclist") and users.num_classes == 3
+    assert [users.class_of_type(t) for t in ("Van", "Pedestrian", "Cyclist", "DontCare")] == [0, 1, 2, None]
+    typed = Detect2DConfig(single_class=False, road_users=True)
+    assert typed.class_of_type("Cyclist") == 5 and typed.class_of_type("Bus") == 3
+    plain = Detect2DConfig()
+    assert plain.class_of_type("Pedestrian") is None and plain.class_names == ("vehicle",)

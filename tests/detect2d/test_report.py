@@ -92,6 +92,34 @@ def test_ap_by_height_counts_each_band_and_blames_only_the_band_missed(tmp_path)
     assert len(rows) == len(HEIGHT_BANDS_PX)
 
 
+def test_ap50_by_class_counts_tall_boxes_of_each_class_and_only_detections_of_that_class(tmp_path):
+    from roadside.detect2d.report import ap50_by_class
+
+    data = write_tiny_dataset(tmp_path / "ds", {"train": 1, "val": 1, "test": 4}, cameras=4, width=640, height=480)
+    ds = KittiDataset(data)
+    names = ["vehicle", "Pedestrian", "Cyclist"]
+    for fid in ds.frame_ids("test"):
+        for k in range(4):
+            lab = ds.labels(fid, k)
+            # a tall person (60 px), a short one (12 px, crowd for the 25 px AP) and a cyclist, beside the vehicles
+            extra = np.array([[500.0, 300.0, 520.0, 360.0], [600.0, 20.0, 606.0, 32.0], [400.0, 350.0, 440.0, 400.0]])
+            n = len(lab)
+            both = KittiLabels(type=np.r_[lab.type, ["Pedestrian", "Pedestrian", "Cyclist"]],
+                               truncated=np.r_[lab.truncated, [0, 0, 0]], occluded=np.r_[lab.occluded, [0, 0, 0]],
+                               alpha=np.r_[lab.alpha, [0, 0, 0]], bbox=np.r_[lab.bbox, extra],
+                               dimensions=np.r_[lab.dimensions, np.ones((3, 3))],
+                               location=np.r_[lab.location, np.zeros((3, 3))], rotation_y=np.r_[lab.rotation_y, [0, 0, 0]])
+            write_labels(data / "training" / f"label_{k}" / f"{fid}.txt", both)
+            cls = np.r_[np.zeros(n), [1, 1, 1]]  # the cyclist is called a pedestrian
+            rows = eq8_rows(both.bbox, np.r_[np.linspace(0.9, 0.5, n), [0.7, 0.6, 0.95]], cls)  # the wrong one first
+            write_predictions(tmp_path / "pred", k, fid, rows, names)
+    out = ap50_by_class(data, tmp_path / "pred", "test", (0, 1, 2, 3), names, 25.0)
+    assert out["vehicle"]["ap50"] == pytest.approx(100)
+    assert out["Pedestrian"]["num_gt"] == 16  # the short ones are not counted
+    assert 40 < out["Pedestrian"]["ap50"] < 60  # the cyclist called a pedestrian, ranked first, is a false positive
+    assert out["Cyclist"] == {"ap50": 0.0, "num_gt": 16}  # never claimed: none found
+
+
 def test_showcase_frame_has_small_and_occluded_vehicles(tmp_path):
     data = write_tiny_dataset(tmp_path / "ds", {"train": 1, "val": 1, "test": 3}, cameras=2, width=640, height=480)
     ds = KittiDataset(data)
