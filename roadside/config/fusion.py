@@ -37,7 +37,12 @@ DEFAULT_SIZES = (
     ClassSize("Van", 5.50, 2.00, 2.30),
     ClassSize("Truck", 8.25, 2.45, 3.40),
     ClassSize("Bus", 11.50, 2.525, 3.15),
+    ClassSize("Pedestrian", 0.80, 0.60, 1.73),   # KITTI's anchor sizes for the road users (beyond the paper)
+    ClassSize("Cyclist", 1.76, 0.60, 1.73),
 )
+
+#: Which sensor's class a matched pair takes when the two name different classes (:attr:`FusionConfig.matched_class`).
+MATCHED_CLASS_SOURCES = ("lidar", "camera", "score")
 
 
 @dataclass(frozen=True)
@@ -128,6 +133,10 @@ class FusionConfig:
             (near the horizon one pixel moves the road point by metres).
         default_sizes: box of each class for camera-only objects; a class not listed (the 2D
             detector's single class ``vehicle``) gets the first entry's size.
+        matched_class: ``lidar``, ``camera`` or ``score`` (the one with the higher score): the sensor whose class a
+            matched pair takes when the two name different classes (vehicle, Pedestrian, Cyclist; beyond the
+            paper, which has one class; chosen on val by :func:`roadside.twin.classes.choose_matched_class`). When both
+            name a vehicle the pair keeps the camera's vehicle type if it names one, else the LiDAR's.
         gain: how :mod:`roadside.twin.gain` scores the result.
         select: the grid each system's operating point is chosen from on the val split.
         animation_min_s: the twin animation spans at least this much simulated time (the issue's 10 s).
@@ -142,6 +151,7 @@ class FusionConfig:
     absorb_iou: float = 0.0
     max_lift_distance_m: float = 100.0
     default_sizes: tuple[ClassSize, ...] = DEFAULT_SIZES
+    matched_class: str = "lidar"
     gain: GainConfig = field(default_factory=GainConfig)
     select: SelectConfig = field(default_factory=SelectConfig)
     animation_min_s: float = 10.0
@@ -157,6 +167,8 @@ class FusionConfig:
         _check(0 < self.max_lift_distance_m <= 1000, "max_lift_distance_m",
                f"must be in (0, 1000], got {self.max_lift_distance_m}")
         _check(len(self.default_sizes) >= 1, "default_sizes", "need at least one class size")
+        _check(self.matched_class in MATCHED_CLASS_SOURCES, "matched_class",
+               f"must be one of {', '.join(MATCHED_CLASS_SOURCES)}, got {self.matched_class!r}")
         names = [s.type.lower() for s in self.default_sizes]
         _check(len(set(names)) == len(names), "default_sizes", f"class names must be distinct, got {names}")
 

@@ -7,7 +7,8 @@ Steps (the paper's "fusion strategy", then the twin's placement of camera-only o
    2D boxes that contain them (:mod:`roadside.fusion.associate`).
 3. Matched pairs share their attributes: 3D geometry and class size cue from the LiDAR, 2D box,
    score and class name from the camera (its class when it names a KITTI vehicle type, else the
-   LiDAR's). A LiDAR box matched in two cameras keeps the 2D box of higher score. Fused score:
+   LiDAR's; when the two name different classes, vehicle, Pedestrian or Cyclist, the class of
+   ``matched_class``'s sensor: :func:`matched_type`). A LiDAR box matched in two cameras keeps the 2D box of higher score. Fused score:
    ``1 - (1 - s_lidar) (1 - s_camera)``, the probability that at least one sensor is right if their
    errors are independent; it is at least either score, so a confirmed object ranks above either
    sensor alone. Matched pairs are kept whatever their scores.
@@ -56,7 +57,30 @@ def fused_score(lidar_score: np.ndarray, camera_score: np.ndarray) -> np.ndarray
     return 1.0 - (1.0 - np.asarray(lidar_score, dtype=np.float64)) * (1.0 - np.asarray(camera_score, dtype=np.float64))
 
 
-def _matched_type(camera_type: str, lidar_type: str) -> str:
+def class_of(kitti_type: str) -> str:
+    """The class a type belongs to: ``vehicle`` for the vehicle types and the word itself, else the type.
+
+    >>> class_of("Van"), class_of("vehicle"), class_of("Pedestrian")
+    ('vehicle', 'vehicle', 'Pedestrian')
+    """
+    t = str(kitti_type)
+    return "vehicle" if t.lower() in _VEHICLE_TYPES_LOWER or t.lower() == "vehicle" else t
+
+
+def matched_type(camera_type: str, lidar_type: str, source: str = "lidar", camera_score: float = 0.0,
+                 lidar_score: float = 0.0) -> str:
+    """The type of a matched pair: when both sensors name the same class (:func:`class_of`), the camera's vehicle
+    type if it names one, else the LiDAR's; when they name different classes, ``source``'s: ``lidar``, ``camera``
+    or ``score`` (the sensor with the higher score; the LiDAR's on a tie).
+
+    >>> matched_type("vehicle", "Van"), matched_type("Bus", "Car"), matched_type("Pedestrian", "Car")
+    ('Van', 'Bus', 'Car')
+    >>> matched_type("Cyclist", "Pedestrian", "camera"), matched_type("vehicle", "Cyclist", "score", 0.9, 0.4)
+    ('Cyclist', 'vehicle')
+    """
+    if class_of(camera_type) != class_of(lidar_type):
+        camera = source == "camera" or (source == "score" and camera_score > lidar_score)
+        return str(camera_type) if camera else str(lidar_type)
     return _VEHICLE_TYPES_LOWER.get(str(camera_type).lower(), str(lidar_type))
 
 
@@ -190,7 +214,8 @@ def fuse_frame(
         c_bbox = np.stack([cameras[best_cam[i]].bbox[best_row[i]] for i in mi])
         c_type = [cameras[best_cam[i]].types[best_row[i]] for i in mi]
         parts.append({
-            "types": np.array([_matched_type(ct, lt) for ct, lt in zip(c_type, l_types[mi])], dtype="<U16"),
+            "types": np.array([matched_type(ct, lt, config.matched_class, cs, ls)
+                               for ct, lt, cs, ls in zip(c_type, l_types[mi], c_score, l_scores[mi])], dtype="<U16"),
             "sources": np.full(len(mi), "matched"), "boxes": world[mi],
             "scores": fused_score(l_scores[mi], c_score), "lidar_scores": l_scores[mi], "camera_scores": c_score,
             "cameras": best_cam[mi], "bbox": c_bbox, "lidar_index": l_rows[mi], "camera_index": best_row[mi],

@@ -191,6 +191,35 @@ def test_profile_section_and_validation():
 def test_default_sizes_are_the_middle_of_the_simulated_ranges():
     from roadside.sim.demand import DIMENSIONS_M
 
-    for size in DEFAULT_SIZES:
+    for size in DEFAULT_SIZES[:4]:
         (l0, l1), (w0, w1), (h0, h1) = DIMENSIONS_M[size.type.lower()]
         assert (size.length_m, size.width_m, size.height_m) == pytest.approx(((l0 + l1) / 2, (w0 + w1) / 2, (h0 + h1) / 2))
+
+
+def test_road_user_sizes_are_kittis_anchor_sizes():
+    from roadside.detect3d.pointpillars.anchors import KITTI_ROAD_USER_SIZES
+
+    sizes = {s.type: (s.length_m, s.width_m, s.height_m) for s in DEFAULT_SIZES}
+    assert [s.type for s in DEFAULT_SIZES[:4]] == ["Car", "Van", "Truck", "Bus"]
+    for name, size in KITTI_ROAD_USER_SIZES.items():
+        assert sizes[name] == pytest.approx(size)
+    assert CFG.size_of(["pedestrian"]) == [KITTI_ROAD_USER_SIZES["Pedestrian"]]
+
+
+@pytest.mark.parametrize("rule, camera_type, camera_score, expected", [
+    ("lidar", "Pedestrian", 0.9, "Cyclist"),
+    ("camera", "Pedestrian", 0.9, "Pedestrian"),
+    ("score", "Pedestrian", 0.9, "Pedestrian"),
+    ("score", "Pedestrian", 0.2, "Cyclist"),
+    ("camera", "Cyclist", 0.9, "Cyclist"),   # both agree: nothing to choose
+])
+def test_a_matched_pair_of_two_classes_takes_the_class_its_rule_names(rule, camera_type, camera_score, expected):
+    box = box_on_arm(2, 12.0, 4.5, size=(1.76, 0.6, 1.73))
+    bbox, _ = image_boxes(box[None], 2)
+    cfg = dataclasses.replace(CFG, matched_class=rule)
+    state = fuse_frame(lidar(box[None], [0.5], ["Cyclist"]), four(2, camera(bbox, [camera_score], [camera_type])),
+                       GEOM, cfg)
+    assert state.counts()["matched"] == 1
+    assert state.types[0] == expected
+    with pytest.raises(ConfigError, match="matched_class"):
+        FusionConfig(matched_class="vote")
