@@ -50,14 +50,16 @@ unit: setup ## unit tests only
 reproduce: setup ## the whole study under PROFILE (default cpu): dataset, training, notebooks into results/ (other profiles: results/PROFILE/)
 	$(PY) -m roadside train --profile $(PROFILE)
 	$(PY) -m roadside study placement-detectors --profile $(PROFILE)
+	$(PY) -m roadside study road-user-detectors --profile $(PROFILE)
 	$(PY) -m roadside notebooks --profile $(PROFILE) --out $(RESULTS)/notebooks --results results
 
 study-conditions: setup ## rain, fog and night (beyond the paper): the condition test sets of PROFILE, then notebook 11 into results/
 	$(PY) -m roadside simulate-conditions --profile $(PROFILE) --workers 1
 	$(PY) -m roadside notebooks --profile $(PROFILE) --out $(RESULTS)/notebooks --results results --only 11
 
-study-road-users: setup ## pedestrians and cyclists (beyond the paper): the road-user set of PROFILE, then notebook 10 into results/
+study-road-users: setup ## pedestrians and cyclists (beyond the paper): the road-user set of PROFILE, detectors trained with them as classes (study.road_user_detectors), then notebook 10 into results/
 	$(PY) -m roadside simulate-road-users --profile $(PROFILE) --workers 1
+	$(PY) -m roadside study road-user-detectors --profile $(PROFILE)
 	$(PY) -m roadside notebooks --profile $(PROFILE) --out $(RESULTS)/notebooks --results results --only 10
 
 study-placement: setup ## where to mount the sensors (beyond the paper): detectors trained at each height of study.placement_detectors, then notebook 12 into results/

@@ -84,6 +84,16 @@ study:
     test_scenarios: 1
     camera_epochs: 6
     lidar_steps: 800
+# Detectors of pedestrians and cyclists (python -m roadside study road-user-detectors, make study-road-users): a
+# 480-frame dataset with road users (8 scenarios x 60 frames), YOLOv5n 6 epochs and roadside360 800 steps, each
+# with the road users as classes and with vehicles alone (the comparison), the placement detectors' budgets.
+  road_user_detectors:
+    frames: 480
+    num_scenarios: 8
+    val_scenarios: 1
+    test_scenarios: 1
+    camera_epochs: 6
+    lidar_steps: 800
 # Condition test sets (python -m roadside simulate-conditions, make study-conditions): the first 25 frames of
 # both test scenarios, recorded once and written under each condition (9 x 50 frames, ~0.3 GB).
 conditions:

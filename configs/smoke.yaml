@@ -71,6 +71,11 @@ study:
     camera_epochs: 1
     lidar_steps: 2
     min_test_vehicles: 1   # a smoke test split holds a few vehicles
+  road_user_detectors:    # 9 frames with road users, an epoch and two steps: the path of notebook 10, not a result
+    frames: 9
+    num_scenarios: 3
+    camera_epochs: 1
+    lidar_steps: 2
 # Condition test sets (python -m roadside simulate-conditions): the first frame of the one test scenario per condition.
 conditions:
   test: [clear, fog_100, rain_20, night]

@@ -33,7 +33,7 @@ track                      ``track/`` (Kalman tracking of the twin states across
 traffic                    ``traffic/`` (movement counts, queues, speeds from the tracks and from SUMO's outputs;
                            pedestrians per crossing)
 twin                       ``twin/`` (gain, operating points, tracking, the LiDAR noise fit, its events and error causes, cases, Figs. 5-6
-                           views, animation)
+                           views, animation, the fused objects' classes)
 study                      ``study/`` (beyond the paper: the sensor placement sweep on Ray, ground-truth coverage
                            per rig, the Parquet table)
 explore                    ``explore/`` (the interactive twin explorer: plotly page, click panels, gauges, live
@@ -43,7 +43,9 @@ applications               ``online`` (the near-real-time loop), ``realtime`` (i
                            (cached stages for notebooks and ``make reproduce``), ``robustness`` (the conditions
                            study), ``road_user_study`` (pedestrians and cyclists in the road-user set: per-class
                            statistics, counts per crossing against SUMO), ``placement_detectors`` (YOLO and
-                           PointPillars trained at a few placements: AP against coverage), ``notebooks``, ``cli``
+                           PointPillars trained at a few placements: AP against coverage),
+                           ``road_user_detectors`` (YOLO and PointPillars with pedestrians and cyclists as
+                           classes: per-class AP, the fused class), ``notebooks``, ``cli``
 =========================  ===============================================================================
 """
 
@@ -68,5 +70,5 @@ LAYERS = (
     "study",
     "explore",
     "online", "realtime", "pipeline", "robustness", "road_user_study", "training", "placement_detectors",
-    "notebooks", "cli", "__main__",
+    "road_user_detectors", "notebooks", "cli", "__main__",
 )

@@ -13,8 +13,9 @@ that every layer can take its own section without importing the layer that uses 
 * :mod:`~roadside.config.fusion`    ``fusion:`` late-fusion thresholds and the gain study
 * :mod:`~roadside.config.track`     ``track:`` the multi-object tracker over the twin states
 * :mod:`~roadside.config.sequences` ``sequences:`` continuous recordings of unseen scenarios (val, test)
-* :mod:`~roadside.config.study`     ``study:`` studies beyond the paper: the sensor placement grid (``PlacementConfig``)
-  and the placements whose detectors are trained (``PlacementDetectorsConfig``)
+* :mod:`~roadside.config.study`     ``study:`` studies beyond the paper: the sensor placement grid (``PlacementConfig``),
+  the placements whose detectors are trained (``PlacementDetectorsConfig``) and the road-user detectors
+  (``RoadUserDetectorsConfig``)
 * :mod:`~roadside.config.conditions` ``conditions:`` rain, fog and night: sensor models and condition test sets
 * :mod:`~roadside.config.explore`   ``explore:`` the interactive twin explorer's page and live stream
 * :mod:`~roadside.config.profile`   ``Profile`` (all sections) and ``load_profile``
@@ -32,10 +33,10 @@ from roadside.config.profile import Profile, load_profile, profile_path
 from roadside.config.rig import CameraConfig, LidarConfig, RigConfig
 from roadside.config.schema import fingerprint, from_dict, to_dict
 from roadside.config.sequences import SequenceConfig
-from roadside.config.study import PlacementConfig, PlacementDetectorsConfig, StudyConfig
+from roadside.config.study import PlacementConfig, PlacementDetectorsConfig, RoadUserDetectorsConfig, StudyConfig
 
 __all__ = [
     "CameraConfig", "ConfigError", "DatasetConfig", "LabelConfig", "LidarConfig", "PlacementConfig",
-    "PlacementDetectorsConfig", "Profile", "RigConfig", "SequenceConfig", "StudyConfig", "TrafficConfig", "VehicleMix",
+    "PlacementDetectorsConfig", "Profile", "RoadUserDetectorsConfig", "RigConfig", "SequenceConfig", "StudyConfig", "TrafficConfig", "VehicleMix",
     "fingerprint", "from_dict", "load_profile", "profile_path", "to_dict",
 ]

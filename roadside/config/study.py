@@ -117,15 +117,44 @@ class PlacementDetectorsConfig:
                f"must be in [1, 1000000], got {self.min_test_vehicles}")
         for h in self.heights_m:
             _check(0.5 <= h <= 30, "heights_m", f"each must be in [0.5, 30] m, got {h}")
-        _check(1 <= self.num_scenarios <= 64, "num_scenarios", f"must be in [1, 64], got {self.num_scenarios}")
-        _check(self.val_scenarios >= 1 and self.test_scenarios >= 1
-               and self.val_scenarios + self.test_scenarios < self.num_scenarios, "val_scenarios/test_scenarios",
-               f"need at least one val, one test and one train scenario of {self.num_scenarios}, got "
-               f"{self.val_scenarios} val + {self.test_scenarios} test")
-        _check(self.num_scenarios <= self.frames <= 1_000_000, "frames",
-               f"must be in [num_scenarios = {self.num_scenarios}, 1000000], got {self.frames}")
-        _check(1 <= self.camera_epochs <= 1000, "camera_epochs", f"must be in [1, 1000], got {self.camera_epochs}")
-        _check(1 <= self.lidar_steps <= 10_000_000, "lidar_steps", f"must be in [1, 10000000], got {self.lidar_steps}")
+        _check_trained_study(self)
+
+
+def _check_trained_study(cfg) -> None:
+    """The checks of a study that records its own dataset and trains both detectors on it under fixed budgets."""
+    _check(1 <= cfg.num_scenarios <= 64, "num_scenarios", f"must be in [1, 64], got {cfg.num_scenarios}")
+    _check(cfg.val_scenarios >= 1 and cfg.test_scenarios >= 1
+           and cfg.val_scenarios + cfg.test_scenarios < cfg.num_scenarios, "val_scenarios/test_scenarios",
+           f"need at least one val, one test and one train scenario of {cfg.num_scenarios}, got "
+           f"{cfg.val_scenarios} val + {cfg.test_scenarios} test")
+    _check(cfg.num_scenarios <= cfg.frames <= 1_000_000, "frames",
+           f"must be in [num_scenarios = {cfg.num_scenarios}, 1000000], got {cfg.frames}")
+    _check(1 <= cfg.camera_epochs <= 1000, "camera_epochs", f"must be in [1, 1000], got {cfg.camera_epochs}")
+    _check(1 <= cfg.lidar_steps <= 10_000_000, "lidar_steps", f"must be in [1, 10000000], got {cfg.lidar_steps}")
+
+
+@dataclass(frozen=True)
+class RoadUserDetectorsConfig:
+    """Detectors of pedestrians and cyclists (``study.road_user_detectors``; beyond the paper).
+
+    A frame dataset of ``frames`` frames over ``num_scenarios`` scenarios (``val_scenarios`` and
+    ``test_scenarios`` held out) is recorded with the profile's rig and traffic and road users on
+    (``road_users``: pedestrians on the sidewalks and crossings, bicycles on the lanes). On it four runs train
+    under fixed budgets: YOLO (the profile's ``detect2d``) with the classes vehicle, Pedestrian and Cyclist and
+    PointPillars ``roadside360`` with one anchor class each, and the same two with the paper's vehicle class
+    alone, which is what the road-user detectors' vehicle AP is compared with (same frames, same budget).
+    YOLO trains ``camera_epochs`` epochs, PointPillars ``lidar_steps`` optimiser steps.
+    """
+
+    frames: int = 480
+    num_scenarios: int = 8
+    val_scenarios: int = 1
+    test_scenarios: int = 1
+    camera_epochs: int = 6
+    lidar_steps: int = 800
+
+    def __post_init__(self) -> None:
+        _check_trained_study(self)
 
 
 @dataclass(frozen=True)
@@ -134,3 +163,4 @@ class StudyConfig:
 
     placement: PlacementConfig = field(default_factory=PlacementConfig)
     placement_detectors: PlacementDetectorsConfig = field(default_factory=PlacementDetectorsConfig)
+    road_user_detectors: RoadUserDetectorsConfig = field(default_factory=RoadUserDetectorsConfig)

@@ -94,3 +94,66 @@ def plot_crossing_counts(rows: list[dict]) -> Figure:
     ax.legend(fontsize=8)
     fig.tight_layout()
     return fig
+
+
+def plot_class_ap(lidar_rows: list[dict], camera_rows: list[dict]) -> Figure:
+    """The road-user detectors per class: PointPillars' 3D AP R40 by distance band (at each class's overlap) and
+    YOLO's AP50 over every box and over boxes of at least 25 px, each beside the vehicle-only detectors' vehicle AP."""
+    fig, (a3, a2) = plt.subplots(1, 2, figsize=(11, 3.8), dpi=100, gridspec_kw={"width_ratios": [3, 2]})
+    bands = [b for b in dict.fromkeys(r["band"] for r in lidar_rows) if b != "overall"]
+    series = [("users", c) for c in CLASS_COLORS] + [("vehicles", "vehicle")]
+    width = 0.8 / len(series)
+    for i, (det, cls) in enumerate(series):
+        rows = {r["band"]: r for r in lidar_rows if r["detectors"] == det and r["class"] == cls}
+        values = [rows.get(b, {}).get("ap3d_r40") for b in bands]
+        x = np.arange(len(bands)) + (i - (len(series) - 1) / 2) * width
+        iou = next(iter(rows.values()))["iou"] if rows else ""
+        a3.bar(x, [np.nan if v is None else v for v in values], width, color=CLASS_COLORS[cls],
+               hatch="//" if det == "vehicles" else None, edgecolor="black", linewidth=0.5,
+               label=f"{cls} (IoU {iou:g})" + (", vehicle-only model" if det == "vehicles" else ""))
+    a3.set_xticks(np.arange(len(bands)), [f"{b} m" for b in bands])
+    a3.set_ylabel("3D AP R40 (%)")
+    a3.set_title("PointPillars roadside360, test split", fontsize=10)
+    a3.set_ylim(0, 100)
+    a3.legend(fontsize=7)
+    names = [c for c in CLASS_COLORS]
+    users = {r["class"]: r for r in camera_rows if r["detectors"] == "users"}
+    x = np.arange(len(names))
+    a2.bar(x - 0.2, [users.get(c, {}).get("coco_ap50") or 0 for c in names], 0.4, color=[CLASS_COLORS[c] for c in names],
+           edgecolor="black", linewidth=0.5, label="every box")
+    a2.bar(x + 0.2, [users.get(c, {}).get("ap50_min25px") or 0 for c in names], 0.4, color=[CLASS_COLORS[c] for c in names],
+           edgecolor="black", linewidth=0.5, hatch="..", label="boxes >= 25 px")
+    plain = next((r for r in camera_rows if r["detectors"] == "vehicles" and r["class"] == "vehicle"), None)
+    if plain is not None:
+        a2.axhline(plain["coco_ap50"], color="gray", ls="--", lw=1, label="vehicle-only model, every box")
+    a2.set_xticks(x, names)
+    a2.set_ylabel("COCO AP50 (%)")
+    a2.set_ylim(0, 100)
+    a2.set_title("YOLO, four cameras, test split", fontsize=10)
+    a2.legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def plot_class_confusion(rows: list[dict]) -> Figure:
+    """True class against the LiDAR's, the camera's and the fused class over the matched pairs (counts, rows
+    normalised for the colour), from :meth:`roadside.twin.classes.ClassConfusion.rows`."""
+    guesses = list(dict.fromkeys(r["guess"] for r in rows))
+    classes = list(dict.fromkeys(r["true_class"] for r in rows))
+    fig, axes = plt.subplots(1, len(guesses), figsize=(3.6 * len(guesses), 3.4), dpi=100)
+    for ax, guess in zip(np.atleast_1d(axes), guesses):
+        m = np.array([[r[f"as_{c}"] for c in classes] for r in rows if r["guess"] == guess], dtype=float)
+        share = m / np.maximum(m.sum(1, keepdims=True), 1)
+        ax.imshow(share, cmap="Blues", vmin=0, vmax=1)
+        for i in range(len(classes)):
+            for j in range(len(classes)):
+                ax.text(j, i, f"{int(m[i, j])}", ha="center", va="center", fontsize=8,
+                        color="white" if share[i, j] > 0.6 else "black")
+        acc = 100 * np.trace(m) / m.sum() if m.sum() else float("nan")
+        ax.set_title(f"{guess} class: {acc:.1f} % right", fontsize=9)
+        ax.set_xticks(range(len(classes)), classes, fontsize=7)
+        ax.set_yticks(range(len(classes)), classes, fontsize=7)
+        ax.set_xlabel("guessed", fontsize=8)
+        ax.set_ylabel("true", fontsize=8)
+    fig.tight_layout()
+    return fig

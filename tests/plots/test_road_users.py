@@ -25,3 +25,27 @@ def test_frame_statistics_and_crossing_figures(road_user_set, tmp_path):
     fig3.savefig(tmp_path / "crossings.png", dpi=40)
     assert all((tmp_path / f).stat().st_size > 5_000 for f in ("frame.png", "stats.png", "crossings.png"))
     plt.close("all")
+
+
+def test_class_ap_and_confusion_figures_are_readable_pngs(tmp_path):
+    from roadside.plots.road_users import plot_class_ap, plot_class_confusion
+
+    lidar = [{"detectors": d, "class": c, "band": b, "iou": 0.7 if c == "vehicle" else 0.5,
+              "ap3d_r40": None if (c == "Cyclist" and b == "30-50") else 40.0}
+             for d, classes in (("users", ("vehicle", "Pedestrian", "Cyclist")), ("vehicles", ("vehicle",)))
+             for c in classes for b in ("0-30", "30-50", "overall")]
+    camera = [{"detectors": "users", "class": c, "coco_ap50": 70.0, "ap50_min25px": 80.0}
+              for c in ("vehicle", "Pedestrian", "Cyclist")] + [{"detectors": "vehicles", "class": "vehicle",
+                                                                 "coco_ap50": 72.0, "ap50_min25px": 81.0}]
+    fig = plot_class_ap(lidar, camera)
+    assert len(fig.axes) == 2 and len(fig.axes[0].patches) == 4 * 2  # four series over two bands
+    fig.savefig(tmp_path / "ap.png", dpi=90)
+    plt.close(fig)
+    rows = [{"guess": g, "true_class": t, "as_vehicle": 5 if t == "vehicle" else 1, "as_Pedestrian": 2 if t == "Pedestrian" else 0,
+             "as_Cyclist": 0} for g in ("lidar", "camera", "fused") for t in ("vehicle", "Pedestrian", "Cyclist")]
+    fig = plot_class_confusion(rows)
+    assert [ax.get_title() for ax in fig.axes][0].startswith("lidar class: ")
+    assert "77.8 %" in fig.axes[0].get_title()  # (5 + 2) right of 9
+    fig.savefig(tmp_path / "confusion.png", dpi=90)
+    plt.close(fig)
+    assert (tmp_path / "ap.png").stat().st_size > 10_000 and (tmp_path / "confusion.png").stat().st_size > 10_000
