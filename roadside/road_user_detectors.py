@@ -16,7 +16,9 @@ AP R40 by distance band inside its field, YOLO's COCO AP50 per class over every 
 least 25 px (:func:`roadside.detect2d.report.ap50_by_class`) and KITTI's AP R40 (moderate) per class.
 :func:`fusion_classes` fuses the road-user detectors' val and test predictions: which sensor's class a
 matched pair takes is chosen on val (:func:`roadside.twin.classes.choose_matched_class`), and the test split
-gives the confusion matrices of the LiDAR's, the camera's and the fused classes.
+gives the confusion matrices of the LiDAR's, the camera's and the fused classes. :func:`twin_crossing_rows`
+tracks the fused road-user twin over the road-user set's scenarios and counts its pedestrians per crossing (and
+per signal cycle) against SUMO's own fcd.
 
 Training runs as jobs shared by lane processes, as the placement detectors' do
 (:func:`roadside.training.run_shared`): ``python -m roadside study road-user-detectors --profile P`` records
@@ -27,6 +29,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import json
 import sys
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -35,7 +38,7 @@ from pathlib import Path
 from roadside.config import Profile
 from roadside.dataset.ensure import ensure_dataset
 from roadside.dataset.manifest import dataset_record_fingerprint
-from roadside.dataset.road_users import with_road_users
+from roadside.dataset.road_users import ensure_road_user_set, with_road_users
 from roadside.detect2d.report import ap50_by_class, evaluate_cameras
 from roadside.detect3d.report import BANDS, xy_range_of
 from roadside.evaluate.classes import evaluated_classes
@@ -43,11 +46,14 @@ from roadside.evaluate.evaluator import evaluate_dataset
 from roadside.jsonio import write_json
 from roadside.paths import BUILD_DIR, DATA_DIR
 from roadside.pipeline import camera_predictions, camera_run, lidar_predictions, lidar_run
+from roadside.sim.outputs import read_fcd_persons
 from roadside.tables import save_table
 from roadside.taxonomy import ROAD_USER_TYPES
+from roadside.traffic.crossings import read_crossings, signal_cycle_s, twin_crossing_table
 from roadside.training import TrainJob, lane_threads, run_lanes, run_shared, with_threads
 from roadside.twin.classes import GUESSES, choose_matched_class, class_confusion
 from roadside.twin.gain import load_split
+from roadside.twin.tracking import fuse_sequences, track_sequences
 
 #: The PointPillars variant trained (the one that covers the whole intersection).
 LIDAR_VARIANT = "roadside360"
@@ -295,9 +301,21 @@ def goal_rows(scores: dict, fusion: dict | None = None) -> list[dict]:
     return rows
 
 
-def write_road_user_detectors(scores: dict, fusion: dict, out) -> list[Path]:
-    """Tables ``road_user_detectors_{lidar,camera,goals}``, ``road_user_fusion_{val_grid,confusion}`` and
-    ``metrics/road_user_detectors.json`` into a results folder (:class:`roadside.paths.ResultsPaths`)."""
+def crossing_totals(rows: Iterable[dict]) -> dict:
+    """The twin's and SUMO's pedestrians over every crossing row, and the sum of the absolute differences.
+
+    >>> crossing_totals([{"twin": 3, "sumo": 4, "difference": -1}, {"twin": 2, "sumo": 1, "difference": 1}])
+    {'twin': 5, 'sumo': 5, 'abs_difference': 2}
+    """
+    rows = list(rows)
+    return {"twin": int(sum(r["twin"] for r in rows)), "sumo": int(sum(r["sumo"] for r in rows)),
+            "abs_difference": int(sum(abs(r["difference"]) for r in rows))}
+
+
+def write_road_user_detectors(scores: dict, fusion: dict, out, crossings: tuple[list, list] | None = None) -> list[Path]:
+    """Tables ``road_user_detectors_{lidar,camera,goals}``, ``road_user_fusion_{val_grid,confusion}``, with
+    ``crossings`` (:func:`twin_crossing_rows`) ``road_user_twin_crossings`` and ``road_user_twin_crossing_cycles``,
+    and ``metrics/road_user_detectors.json`` into a results folder (:class:`roadside.paths.ResultsPaths`)."""
     budget = f"YOLO {scores['camera_epochs']} epochs, PointPillars roadside360 {scores['lidar_steps']} steps"
     written = []
     written += save_table(scores["lidar"], out.tables / "road_user_detectors_lidar",
@@ -312,7 +330,47 @@ def write_road_user_detectors(scores: dict, fusion: dict, out) -> list[Path]:
     written += save_table(fusion["test"]["rows"], out.tables / "road_user_fusion_confusion",
                           title=f"True class against each guess, matched pairs of the test split "
                                 f"(matched_class = {fusion['chosen']})")
+    extra = {}
+    if crossings is not None:
+        per, cycles = crossings
+        written += save_table(per, out.tables / "road_user_twin_crossings",
+                              title="Pedestrians per crossing: the tracked fused twin against SUMO's fcd (road-user set)")
+        written += save_table(cycles, out.tables / "road_user_twin_crossing_cycles",
+                              title="Pedestrians per crossing and signal cycle: the twin against SUMO's fcd")
+        extra = {"twin_crossings": per, "twin_crossing_cycles": cycles, "twin_crossing_totals": crossing_totals(per),
+                 "twin_crossing_cycle_totals": crossing_totals(cycles)}
     path = out.metrics / "road_user_detectors.json"
-    write_json(path, {"scores": scores, "fusion": fusion, "goals": goal_rows(scores, fusion)})
+    write_json(path, {"scores": scores, "fusion": fusion, "goals": goal_rows(scores, fusion), **extra})
     written.append(path)
     return written
+
+
+def twin_crossing_rows(profile: Profile, matched_class: str = "lidar",
+                       progress: bool = True) -> tuple[list[dict], list[dict]]:
+    """Pedestrians per crossing counted by the twin against SUMO, on the profile's road-user set (whole scenarios,
+    :mod:`roadside.dataset.road_users`): the road-user detectors predict every frame, the fusion (``matched_class``)
+    and the profile's tracker run over each scenario, and the tracked pedestrians on each crossing
+    (:func:`roadside.traffic.crossings.twin_crossing_table`) are set beside SUMO's fcd. Returns the rows per
+    crossing (``scenario``, ``crossing``, ``arm``, ``twin``, ``sumo``, ``difference``) and per crossing and
+    signal cycle (with ``cycle``)."""
+    p = detector_profile(profile, True)
+    data = ensure_road_user_data(profile)
+    folder = ensure_road_user_set(profile, workers=1, progress=progress)
+    cam = camera_predictions(p, data, "test", progress, on=folder)
+    lid = lidar_predictions(p, data, "test", LIDAR_VARIANT, progress, on=folder)
+    truths, dets, calibs = load_split(folder, cam, "test", p, lidar_root=lid)
+    position = {t.frame_id: i for i, t in enumerate(truths)}
+    index = json.loads((folder / "road_users.json").read_text())
+    crossings = read_crossings(folder / "sumo" / "intersection.net.xml")
+    fusion = dataclasses.replace(p.fusion, matched_class=matched_class)
+    rows, cycles = [], []
+    for sc in index["scenarios"]:
+        ix = [position[f"{i:06d}"] for i in range(int(sc["first_frame"]), int(sc["last_frame"]) + 1)]
+        fused = fuse_sequences("fused", [ix], truths, dets, calibs, p.rig, fusion)
+        (states,), _ = track_sequences(fused, p.track)
+        persons = read_fcd_persons(folder / sc["sumo_outputs"]["fcd"])
+        cycle = signal_cycle_s(folder / "sumo" / f"{sc['name']}.tls.xml")
+        step = index["step_length_s"]
+        rows += [{"scenario": sc["name"], **r} for r in twin_crossing_table(states, persons, crossings, step)]
+        cycles += [{"scenario": sc["name"], **r} for r in twin_crossing_table(states, persons, crossings, step, cycle)]
+    return rows, cycles

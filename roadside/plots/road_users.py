@@ -81,12 +81,12 @@ def plot_class_statistics(objects) -> Figure:
     return fig
 
 
-def plot_crossing_counts(rows: list[dict]) -> Figure:
-    """Pedestrians per crossing and scenario: the ground truth's count beside SUMO's."""
+def plot_crossing_counts(rows: list[dict], key: str = "truth", label: str = "ground truth (labels)") -> Figure:
+    """Pedestrians per crossing and scenario: the count of ``key`` (the ground truth's, or ``twin``) beside SUMO's."""
     fig, ax = plt.subplots(figsize=(8, 3.6), dpi=100)
     labels = [f"{r['scenario'][-3:]} {r['arm']}" for r in rows]
     x = np.arange(len(rows))
-    ax.bar(x - 0.2, [r["truth"] for r in rows], 0.4, label="ground truth (labels)", color="tab:red")
+    ax.bar(x - 0.2, [r[key] for r in rows], 0.4, label=label, color="tab:red")
     ax.bar(x + 0.2, [r["sumo"] for r in rows], 0.4, label="SUMO fcd", color="tab:gray")
     ax.set_xticks(x, labels, rotation=60, fontsize=7)
     ax.set_ylabel("pedestrians on the crossing")

@@ -15,10 +15,15 @@ first or the last frame of a recording may fall on one side only. The counts are
 recording (the frames' time span), per crossing; :func:`crossing_table` puts both side by side, and
 :func:`cycle_table` per signal cycle (a pedestrian counts in the cycle of the SUMO time it is first on the
 crossing; cycle ``c`` spans ``[c T, (c + 1) T)`` with ``T`` the signal program's cycle, from ``t = 0``).
+
+* **the twin**: the tracked pedestrians of the fused twin (:func:`twin_crossing_table`): distinct track ids whose
+  box centre is on the crossing in some frame, against SUMO's count over the same frames (a fragmented track
+  counts twice, a missed person not at all).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,6 +31,7 @@ import numpy as np
 import sumolib
 
 from roadside.config import RigConfig
+from roadside.detections.state import TwinState
 from roadside.geometry import transform_boxes
 from roadside.kitti.dataset import KittiDataset
 from roadside.rig import lidar_to_world
@@ -165,5 +171,48 @@ def cycle_table(dataset: KittiDataset, frame_ids: list[str], persons: FcdPersons
         for k in cycles:
             nt, ns = int((t == k).sum()), int((s == k).sum())
             rows.append({"crossing": c.edge, "arm": c.arm, "cycle": int(k), "truth": nt, "sumo": ns,
+                         "difference": nt - ns})
+    return rows
+
+
+def twin_crossing_users(states: Sequence[TwinState], crossings: tuple[Crossing, ...],
+                        step_length_s: float = 0.05) -> dict[str, dict[int, float]]:
+    """``crossing edge -> {track id: first SUMO time on it}`` of the twin's pedestrian tracks: a tracked object of
+    type ``Pedestrian`` (confirmed, or coasting: a person hidden mid-crossing still uses it) whose box centre (world
+    frame) is on the crossing in some frame of ``states`` (one tracked sequence, in time order)."""
+    users: dict[str, dict[int, float]] = {c.edge: {} for c in crossings}
+    for state in states:
+        keep = np.flatnonzero((np.asarray(state.types, dtype=str) == "Pedestrian") & (state.track_id >= 0)
+                              & np.isin(state.track_status, ("confirmed", "coasting")))
+        if not len(keep):
+            continue
+        t = sumo_output_time(state.time_s, step_length_s)
+        for c in crossings:
+            for i in keep[c.contains(state.boxes[keep, :2])]:
+                users[c.edge].setdefault(int(state.track_id[i]), t)
+    return users
+
+
+def twin_crossing_table(states: Sequence[TwinState], persons: FcdPersons, crossings: tuple[Crossing, ...],
+                        step_length_s: float, cycle_s: float | None = None) -> list[dict]:
+    """The twin's pedestrians per crossing (:func:`twin_crossing_users`) against SUMO's fcd at the states' times:
+    ``crossing``, ``arm``, ``twin``, ``sumo``, ``difference``; with ``cycle_s``, per crossing and signal cycle
+    (a pedestrian, or a track, counts in the cycle of its first time on the crossing)."""
+    if not states:
+        raise ValueError("no twin states to count pedestrians over")
+    times = np.array([sumo_output_time(s.time_s, step_length_s) for s in states])
+    twin = twin_crossing_users(states, crossings, step_length_s)
+    sumo = sumo_crossing_users(persons, times, crossings)
+    rows = []
+    for c in crossings:
+        if cycle_s is None:
+            nt, ns = len(twin[c.edge]), len(sumo[c.edge])
+            rows.append({"crossing": c.edge, "arm": c.arm, "twin": nt, "sumo": ns, "difference": nt - ns})
+            continue
+        tk = np.floor(np.array(list(twin[c.edge].values()), dtype=np.float64) / cycle_s)
+        sk = np.floor(np.array(list(sumo[c.edge].values()), dtype=np.float64) / cycle_s)
+        for k in np.unique(np.floor(times / cycle_s).astype(int)):
+            nt, ns = int((tk == k).sum()), int((sk == k).sum())
+            rows.append({"crossing": c.edge, "arm": c.arm, "cycle": int(k), "twin": nt, "sumo": ns,
                          "difference": nt - ns})
     return rows
