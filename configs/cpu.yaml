@@ -86,7 +86,8 @@ study:
     lidar_steps: 800
 # Detectors of pedestrians and cyclists (python -m roadside study road-user-detectors, make study-road-users): a
 # 480-frame dataset with road users (8 scenarios x 60 frames), YOLOv5n 6 epochs and roadside360 800 steps, each
-# with the road users as classes and with vehicles alone (the comparison), the placement detectors' budgets.
+# with the road users as classes and with vehicles alone (the comparison), the placement detectors' budgets; and
+# two more road-user PointPillars: 0.2 m pillars over +-32 m (same grid, same cost) and roadside360 for 2,400 steps.
   road_user_detectors:
     frames: 480
     num_scenarios: 8
@@ -94,6 +95,9 @@ study:
     test_scenarios: 1
     camera_epochs: 6
     lidar_steps: 800
+    near_range_m: 32.0
+    near_pillar_m: 0.2
+    long_lidar_steps: 2400
 # Condition test sets (python -m roadside simulate-conditions, make study-conditions): the first 25 frames of
 # both test scenarios, recorded once and written under each condition (9 x 50 frames, ~0.3 GB).
 conditions:

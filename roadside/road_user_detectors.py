@@ -63,22 +63,44 @@ CLASSES = ("vehicle",) + ROAD_USER_TYPES
 MIN_BOX_PX = 25.0
 
 
+#: The PointPillars kinds beside the main one (``""``): finer pillars near the pole, a longer budget.
+LIDAR_KINDS = ("near", "long")
+
+
 @dataclass(frozen=True)
 class RoadUserJob:
-    """One training job: ``detector`` (``lidar`` or ``camera``), with the road users as classes or vehicles alone."""
+    """One training job: ``detector`` (``lidar`` or ``camera``), with the road users as classes or vehicles alone;
+    ``kind`` ``near`` or ``long`` for the two extra road-user PointPillars (:class:`~roadside.config.study.
+    RoadUserDetectorsConfig`)."""
 
     detector: str
     road_users: bool
+    kind: str = ""
 
     @property
     def key(self) -> str:
-        """``lidar_users``, ``camera_vehicles``..."""
-        return f"{self.detector}_{'users' if self.road_users else 'vehicles'}"
+        """``lidar_users``, ``camera_vehicles``, ``lidar_users_near``..."""
+        return f"{self.detector}_{'users' if self.road_users else 'vehicles'}" + (f"_{self.kind}" if self.kind else "")
+
+    @property
+    def name(self) -> str:
+        """The detectors' name in the tables: ``users``, ``vehicles``, ``users_near``, ``users_long``."""
+        return self.key.split("_", 1)[1]
 
 
-#: Every job, the longer LiDAR runs first.
-JOBS = (RoadUserJob("lidar", True), RoadUserJob("lidar", False), RoadUserJob("camera", True),
-        RoadUserJob("camera", False))
+def road_user_jobs(profile: Profile) -> list[RoadUserJob]:
+    """Every job of the profile, the long LiDAR run first (then the other LiDAR runs, then YOLO): the two lanes
+    then end close together.
+
+    >>> from roadside.config import load_profile
+    >>> [j.key for j in road_user_jobs(load_profile("smoke"))]
+    ['lidar_users', 'lidar_vehicles', 'lidar_users_near', 'camera_users', 'camera_vehicles']
+    """
+    cfg = profile.study.road_user_detectors
+    lidar = [RoadUserJob("lidar", True), RoadUserJob("lidar", False), RoadUserJob("lidar", True, "near")]
+    if cfg.long_lidar_steps is not None:
+        lidar.insert(0, RoadUserJob("lidar", True, "long"))
+    return lidar + [RoadUserJob("camera", True), RoadUserJob("camera", False)]
 
 
 def road_user_data_profile(profile: Profile) -> Profile:
@@ -96,9 +118,11 @@ def road_user_data_profile(profile: Profile) -> Profile:
     return with_road_users(dataclasses.replace(profile, dataset=dataset))
 
 
-def detector_profile(profile: Profile, road_users: bool) -> Profile:
+def detector_profile(profile: Profile, road_users: bool, kind: str = "") -> Profile:
     """:func:`road_user_data_profile` with the budgets of ``study.road_user_detectors`` (YOLO's epochs,
-    ``roadside360``'s steps) and, with ``road_users``, both detectors learning the road users as classes.
+    ``roadside360``'s steps) and, with ``road_users``, both detectors learning the road users as classes; ``kind``
+    ``near``: ``roadside360`` on ``near_pillar_m`` pillars over +-``near_range_m``; ``long``: under
+    ``long_lidar_steps``.
 
     >>> from roadside.config import load_profile
     >>> p = detector_profile(load_profile("cpu"), True)
@@ -106,15 +130,25 @@ def detector_profile(profile: Profile, road_users: bool) -> Profile:
     (('vehicle', 'Pedestrian', 'Cyclist'), ('vehicle', 'Pedestrian', 'Cyclist'), 800)
     >>> detector_profile(load_profile("cpu"), False).detect3d.roadside360.num_classes
     1
+    >>> near = detector_profile(load_profile("cpu"), True, "near").detect3d.roadside360
+    >>> near.point_cloud_range[:2], near.voxel_size[:2], near.grid_size
+    ((-32.0, -32.0), (0.2, 0.2), (320, 320))
     """
     cfg = profile.study.road_user_detectors
     base = road_user_data_profile(profile)
     variant = base.detect3d.roadside360
+    if kind not in ("",) + LIDAR_KINDS:
+        raise ValueError(f"unknown road-user detector kind {kind!r} (known: {', '.join(LIDAR_KINDS)})")
     if road_users:
         anchors = dataclasses.replace(variant.anchors, road_users=ROAD_USER_TYPES)
         variant = dataclasses.replace(variant, anchors=anchors, num_classes=len(anchors.classes))
+    if kind == "near":
+        r, z = cfg.near_range_m, variant.point_cloud_range
+        variant = dataclasses.replace(variant, point_cloud_range=(-r, -r, z[2], r, r, z[5]),
+                                      voxel_size=(cfg.near_pillar_m, cfg.near_pillar_m, variant.voxel_size[2]))
+    steps = cfg.long_lidar_steps if kind == "long" else cfg.lidar_steps
     train3d = dataclasses.replace(base.detect3d.train, steps=dataclasses.replace(base.detect3d.train.steps,
-                                                                                roadside360=cfg.lidar_steps))
+                                                                                roadside360=steps))
     detect3d = dataclasses.replace(base.detect3d, roadside360=variant, train=train3d)
     detect2d = dataclasses.replace(base.detect2d, road_users=road_users,
                                    train=dataclasses.replace(base.detect2d.train, epochs=cfg.camera_epochs))
@@ -134,7 +168,7 @@ def ensure_road_user_data(profile: Profile, workers: int = 2) -> Path:
 def job_run(profile: Profile, job: RoadUserJob, threads: int = 0, progress: bool = True):
     """Train (or resume, or return) the run of ``job`` (the dataset recorded first when missing) on ``threads``
     CPU threads (0: the profile's settings); returns the run's ``TrainResult``."""
-    placed = with_threads(detector_profile(profile, job.road_users), threads)
+    placed = with_threads(detector_profile(profile, job.road_users, job.kind), threads)
     data = ensure_road_user_data(profile, workers=1)
     if job.detector == "lidar":
         return lidar_run(placed, data, LIDAR_VARIANT, progress)
@@ -148,9 +182,9 @@ def default_lock_dir(profile: Profile) -> Path:
 
 def train_lane(profile: Profile, lock_dir: str | Path | None = None, threads: int = 0,
                jobs: Iterable[RoadUserJob] | None = None, progress: bool = True) -> list[RoadUserJob]:
-    """Run every job of ``jobs`` (default :data:`JOBS`) that no other lane holds, in order, each under its lock
-    in ``lock_dir``; returns the jobs this lane ran or found finished."""
-    jobs = list(jobs) if jobs is not None else list(JOBS)
+    """Run every job of ``jobs`` (default :func:`road_user_jobs`) that no other lane holds, in order, each under its
+    lock in ``lock_dir``; returns the jobs this lane ran or found finished."""
+    jobs = list(jobs) if jobs is not None else road_user_jobs(profile)
     shared = [TrainJob(j.key, functools.partial(job_run, profile, j, threads, progress)) for j in jobs]
     done = run_shared(shared, lock_dir if lock_dir is not None else default_lock_dir(profile), "road-user-detectors")
     return [jobs[shared.index(job)] for job, _ in done]
@@ -212,22 +246,26 @@ def score_road_user_detectors(profile: Profile, progress: bool = True) -> dict:
     road-user and the vehicle-only detectors, with the budgets, the dataset and its test frames."""
     data = ensure_road_user_data(profile)
     lidar, camera = [], []
-    for users in (True, False):
-        p = detector_profile(profile, users)
-        name = "users" if users else "vehicles"
-        pred = lidar_predictions(p, data, "test", LIDAR_VARIANT, progress)
-        xy = xy_range_of(p.detect3d.roadside360.point_cloud_range)
-        evs = {kind: evaluate_dataset(data, pred, "test", kind, config=p.evaluate, xy_range=xy, road_users=True)
-               for kind in ("3d", "bev")}
-        lidar += lidar_class_rows(evs, name)
-        cam_pred = camera_predictions(p, data, "test", progress)
-        ev2 = evaluate_cameras(data, cam_pred, "test", p.detect2d.cameras, p.evaluate,
-                               classes=evaluated_classes(False, road_users=True))
-        camera += camera_class_rows(ev2, ap50_by_class(data, cam_pred, "test", p.detect2d.cameras, CLASSES,
-                                                       MIN_BOX_PX), name)
+    for job in road_user_jobs(profile):
+        p = detector_profile(profile, job.road_users, job.kind)
+        if job.detector == "lidar":
+            pred = lidar_predictions(p, data, "test", LIDAR_VARIANT, progress)
+            xy = xy_range_of(p.detect3d.roadside360.point_cloud_range)
+            evs = {kind: evaluate_dataset(data, pred, "test", kind, config=p.evaluate, xy_range=xy, road_users=True)
+                   for kind in ("3d", "bev")}
+            lidar += [{**r, "steps": p.detect3d.train.steps.roadside360,
+                       "pillar_m": p.detect3d.roadside360.voxel_size[0], "field_m": xy[2]}
+                      for r in lidar_class_rows(evs, job.name)]
+        else:
+            cam_pred = camera_predictions(p, data, "test", progress)
+            ev2 = evaluate_cameras(data, cam_pred, "test", p.detect2d.cameras, p.evaluate,
+                                   classes=evaluated_classes(False, road_users=True))
+            camera += camera_class_rows(ev2, ap50_by_class(data, cam_pred, "test", p.detect2d.cameras, CLASSES,
+                                                           MIN_BOX_PX), job.name)
     cfg = profile.study.road_user_detectors
     return {"data": str(data), "lidar_steps": cfg.lidar_steps, "camera_epochs": cfg.camera_epochs,
-            "lidar": lidar, "camera": camera}
+            "lidar": sorted(lidar, key=lambda r: ("users", "vehicles", "users_near", "users_long").index(r["detectors"])),
+            "camera": camera}
 
 
 def vehicle_ap_change(rows: Iterable[dict], metric: str) -> dict:
@@ -280,10 +318,12 @@ def goal_rows(scores: dict, fusion: dict | None = None) -> list[dict]:
     cam = {(r["detectors"], r["class"]): r for r in scores["camera"]}
     names = list(GOALS)
     rows = []
+    lidar_names = [d for d in dict.fromkeys(r["detectors"] for r in scores["lidar"]) if d != "vehicles"]
     for name, cls in ((names[0], "Pedestrian"), (names[1], "Cyclist")):
-        v = lid.get(("users", cls, "0-30"), {}).get("ap3d_r40")
-        rows.append({"goal": name, "target": f">= {GOALS[name]:g}", "measured": v,
-                     "met": None if v is None else bool(v >= GOALS[name])})
+        for det in lidar_names:
+            v = lid.get((det, cls, "0-30"), {}).get("ap3d_r40")
+            rows.append({"goal": name + ("" if det == "users" else f" ({det})"), "target": f">= {GOALS[name]:g}",
+                         "measured": v, "met": None if v is None else bool(v >= GOALS[name])})
     for cls in CLASSES:
         v = cam.get(("users", cls), {}).get("ap50_min25px")
         rows.append({"goal": f"{names[2]}: {cls}", "target": f">= {GOALS[names[2]]:g}", "measured": v,

@@ -29,11 +29,20 @@ def test_the_profiles_differ_only_in_what_the_detectors_learn():
     assert rud.road_user_data_profile(base) == rud.road_user_data_profile(base)  # one dataset for all four runs
     assert rud.road_user_data_dir(base).name.startswith("cpu-users-frames-")
     assert rud.road_user_data_dir(base) != rud.road_user_data_dir(load_profile("smoke"))
-    assert [j.key for j in rud.JOBS] == ["lidar_users", "lidar_vehicles", "camera_users", "camera_vehicles"]
+    assert [j.key for j in rud.road_user_jobs(base)] == ["lidar_users_long", "lidar_users", "lidar_vehicles",
+                                                         "lidar_users_near", "camera_users", "camera_vehicles"]
+    near, long = rud.detector_profile(base, True, "near"), rud.detector_profile(base, True, "long")
+    assert near.detect3d.roadside360.grid_size == users.detect3d.roadside360.grid_size  # the same cost a step
+    assert near.detect3d.roadside360.voxel_size[0] == cfg.near_pillar_m < users.detect3d.roadside360.voxel_size[0]
+    assert long.detect3d.train.steps.roadside360 == cfg.long_lidar_steps > cfg.lidar_steps
+    assert long.detect3d.roadside360 == users.detect3d.roadside360
+    with pytest.raises(ValueError, match="kind"):
+        rud.detector_profile(base, True, "far")
 
 
 @pytest.mark.parametrize("field, value", [("frames", 2), ("camera_epochs", 0), ("lidar_steps", 0),
-                                          ("val_scenarios", 0)])
+                                          ("val_scenarios", 0), ("near_range_m", 1.0), ("near_pillar_m", 2.0),
+                                          ("long_lidar_steps", 0)])
 def test_config_values_out_of_range_are_refused(field, value):
     with pytest.raises(ConfigError, match=field.split("_")[0]):
         RoadUserDetectorsConfig(**{field: value})

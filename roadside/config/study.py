@@ -144,6 +144,11 @@ class RoadUserDetectorsConfig:
     PointPillars ``roadside360`` with one anchor class each, and the same two with the paper's vehicle class
     alone, which is what the road-user detectors' vehicle AP is compared with (same frames, same budget).
     YOLO trains ``camera_epochs`` epochs, PointPillars ``lidar_steps`` optimiser steps.
+
+    Two more PointPillars with the road users as classes say where their AP is lost: ``near``, the same
+    network on finer pillars over a smaller square (``near_pillar_m`` pillars over +-``near_range_m``: the same
+    320 x 320 grid, so the same cost a step, with a pedestrian 4 x 3 pillars instead of 2.5 x 2), at the same
+    ``lidar_steps``; and ``long``, ``roadside360`` under ``long_lidar_steps`` (None: not trained), the budget.
     """
 
     frames: int = 480
@@ -152,9 +157,16 @@ class RoadUserDetectorsConfig:
     test_scenarios: int = 1
     camera_epochs: int = 6
     lidar_steps: int = 800
+    near_range_m: float = 32.0
+    near_pillar_m: float = 0.2
+    long_lidar_steps: int | None = None
 
     def __post_init__(self) -> None:
         _check_trained_study(self)
+        _check(5 <= self.near_range_m <= 100, "near_range_m", f"must be in [5, 100] m, got {self.near_range_m}")
+        _check(0.05 <= self.near_pillar_m <= 1, "near_pillar_m", f"must be in [0.05, 1] m, got {self.near_pillar_m}")
+        _check(self.long_lidar_steps is None or 1 <= self.long_lidar_steps <= 10_000_000, "long_lidar_steps",
+               f"must be in [1, 10000000] or null, got {self.long_lidar_steps}")
 
 
 @dataclass(frozen=True)
