@@ -14,7 +14,8 @@ recorded (:func:`road_user_data_profile`: the profile's rig and traffic, ``road_
 KITTI's overlaps (vehicles 0.7 and 0.5, pedestrians and cyclists 0.5 and 0.25): PointPillars' 3D and BEV
 AP R40 by distance band inside its field, YOLO's COCO AP50 per class over every box and over boxes of at
 least 25 px (:func:`roadside.detect2d.report.ap50_by_class`) and KITTI's AP R40 (moderate) per class.
-:func:`fusion_classes` fuses the road-user detectors' val and test predictions: which sensor's class a
+:func:`choose_lidar` picks, on val, the road-user PointPillars the twin fuses; :func:`fusion_classes` fuses
+the road-user detectors' val and test predictions: which sensor's class a
 matched pair takes is chosen on val (:func:`roadside.twin.classes.choose_matched_class`), and the test split
 gives the confusion matrices of the LiDAR's, the camera's and the fused classes. :func:`twin_crossing_rows`
 tracks the fused road-user twin over the road-user set's scenarios and counts its pedestrians per crossing (and
@@ -34,6 +35,8 @@ import sys
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
+
+import numpy as np
 
 from roadside.config import Profile
 from roadside.dataset.ensure import ensure_dataset
@@ -241,9 +244,9 @@ def camera_class_rows(evaluation, by_class_25px: dict, detectors: str) -> list[d
 
 
 def score_road_user_detectors(profile: Profile, progress: bool = True) -> dict:
-    """All four runs on the test split of the road-user dataset (trained first when missing, in this process):
-    ``lidar`` and ``camera`` rows per class (:func:`lidar_class_rows`, :func:`camera_class_rows`) for the
-    road-user and the vehicle-only detectors, with the budgets, the dataset and its test frames."""
+    """Every run of :func:`road_user_jobs` on the test split of the road-user dataset (trained first when missing,
+    in this process): ``lidar`` and ``camera`` rows per class (:func:`lidar_class_rows`, :func:`camera_class_rows`;
+    the vehicle-only detectors' vehicle rows alone), with the budgets and the dataset."""
     data = ensure_road_user_data(profile)
     lidar, camera = [], []
     for job in road_user_jobs(profile):
@@ -255,13 +258,14 @@ def score_road_user_detectors(profile: Profile, progress: bool = True) -> dict:
                    for kind in ("3d", "bev")}
             lidar += [{**r, "steps": p.detect3d.train.steps.roadside360,
                        "pillar_m": p.detect3d.roadside360.voxel_size[0], "field_m": xy[2]}
-                      for r in lidar_class_rows(evs, job.name)]
+                      for r in lidar_class_rows(evs, job.name) if job.road_users or r["class"] == "vehicle"]
         else:
             cam_pred = camera_predictions(p, data, "test", progress)
             ev2 = evaluate_cameras(data, cam_pred, "test", p.detect2d.cameras, p.evaluate,
                                    classes=evaluated_classes(False, road_users=True))
-            camera += camera_class_rows(ev2, ap50_by_class(data, cam_pred, "test", p.detect2d.cameras, CLASSES,
-                                                           MIN_BOX_PX), job.name)
+            rows = camera_class_rows(ev2, ap50_by_class(data, cam_pred, "test", p.detect2d.cameras, CLASSES,
+                                                        MIN_BOX_PX), job.name)
+            camera += [r for r in rows if job.road_users or r["class"] == "vehicle"]  # what each detector learns
     cfg = profile.study.road_user_detectors
     return {"data": str(data), "lidar_steps": cfg.lidar_steps, "camera_epochs": cfg.camera_epochs,
             "lidar": sorted(lidar, key=lambda r: ("users", "vehicles", "users_near", "users_long").index(r["detectors"])),
@@ -286,21 +290,46 @@ def vehicle_ap_change(rows: Iterable[dict], metric: str) -> dict:
     return out
 
 
-def fusion_classes(profile: Profile, progress: bool = True) -> dict:
-    """The road-user detectors fused on the road-user dataset: ``matched_class`` chosen on val (``grid``,
-    ``chosen``), then on test the class accuracy of the LiDAR's, the camera's and the fused classes over the
-    matched pairs that found an object (percent), the pair counts and the confusion ``rows``
-    (:meth:`roadside.twin.classes.ClassConfusion.rows`)."""
+def choose_lidar(profile: Profile, progress: bool = True) -> dict:
+    """The road-user PointPillars the twin fuses, chosen on the val split: the kind (``""``, ``near``, ``long``)
+    with the highest 3D AP R40 over the whole field, the mean over the classes at each class's headline overlap.
+    Returns ``{"chosen": kind, "grid": rows}`` (one row per kind: its name, steps, pillar size and the val APs)."""
+    data = ensure_road_user_data(profile)
+    grid = []
+    for job in road_user_jobs(profile):
+        if job.detector != "lidar" or not job.road_users:
+            continue
+        p = detector_profile(profile, True, job.kind)
+        pred = lidar_predictions(p, data, "val", LIDAR_VARIANT, progress)
+        xy = xy_range_of(p.detect3d.roadside360.point_cloud_range)
+        ev = evaluate_dataset(data, pred, "val", "3d", config=p.evaluate, xy_range=xy, road_users=True)
+        aps = {c: ev.result(c).ap_r40()["overall"] for c in ev.classes}
+        mean = float(np.nanmean(list(aps.values())))
+        grid.append({"detectors": job.name, "kind": job.kind, "steps": p.detect3d.train.steps.roadside360,
+                     "pillar_m": p.detect3d.roadside360.voxel_size[0],
+                     **{f"val_ap3d_{c}": round(float(v), 2) for c, v in aps.items()}, "val_ap3d_mean": round(mean, 2)})
+    best = max(grid, key=lambda r: r["val_ap3d_mean"])
+    for r in grid:
+        r["chosen"] = r is best
+    return {"chosen": best["kind"], "grid": grid}
+
+
+def fusion_classes(profile: Profile, progress: bool = True, lidar_kind: str = "") -> dict:
+    """The road-user detectors fused on the road-user dataset (the PointPillars of ``lidar_kind``, as
+    :func:`choose_lidar` chose): ``matched_class`` chosen on val (``grid``, ``chosen``), then on test the class
+    accuracy of the LiDAR's, the camera's and the fused classes over the matched pairs that found an object
+    (percent), the pair counts and the confusion ``rows`` (:meth:`roadside.twin.classes.ClassConfusion.rows`)."""
     p = detector_profile(profile, True)
+    lidar = detector_profile(profile, True, lidar_kind)
     data = ensure_road_user_data(profile)
     splits = {}
     for split in ("val", "test"):
         cam = camera_predictions(p, data, split, progress)
-        lid = lidar_predictions(p, data, split, LIDAR_VARIANT, progress)
+        lid = lidar_predictions(lidar, data, split, LIDAR_VARIANT, progress)
         splits[split] = load_split(data, cam, split, p, lidar_root=lid)
     chosen, grid = choose_matched_class(*splits["val"], p.rig, p.fusion)
     conf = class_confusion(*splits["test"], p.rig, dataclasses.replace(p.fusion, matched_class=chosen))
-    return {"chosen": chosen, "grid": grid,
+    return {"chosen": chosen, "grid": grid, "lidar_kind": lidar_kind,
             "test": {"accuracy": {g: round(conf.accuracy(g), 2) for g in GUESSES}, "pairs": conf.pairs,
                      "found": conf.found, "disagree": conf.disagree, "rows": conf.rows()}}
 
@@ -365,6 +394,9 @@ def write_road_user_detectors(scores: dict, fusion: dict, out, crossings: tuple[
                           title=f"YOLO per class, test split, four cameras ({budget})")
     written += save_table(goal_rows(scores, fusion), out.tables / "road_user_detectors_goals",
                           title="Issue 14's goals on the test split")
+    if "lidar_grid" in fusion:
+        written += save_table(fusion["lidar_grid"], out.tables / "road_user_lidar_val_grid",
+                              title="Which road-user PointPillars the twin fuses: 3D AP R40 over the field, val split")
     written += save_table(fusion["grid"], out.tables / "road_user_fusion_val_grid",
                           title="Which sensor's class a matched pair takes: fused class accuracy on the val split")
     written += save_table(fusion["test"]["rows"], out.tables / "road_user_fusion_confusion",
@@ -385,10 +417,11 @@ def write_road_user_detectors(scores: dict, fusion: dict, out, crossings: tuple[
     return written
 
 
-def twin_crossing_rows(profile: Profile, matched_class: str = "lidar",
-                       progress: bool = True) -> tuple[list[dict], list[dict]]:
+def twin_crossing_rows(profile: Profile, matched_class: str = "lidar", progress: bool = True,
+                       lidar_kind: str = "") -> tuple[list[dict], list[dict]]:
     """Pedestrians per crossing counted by the twin against SUMO, on the profile's road-user set (whole scenarios,
-    :mod:`roadside.dataset.road_users`): the road-user detectors predict every frame, the fusion (``matched_class``)
+    :mod:`roadside.dataset.road_users`): the road-user detectors (PointPillars of ``lidar_kind``) predict every
+    frame, the fusion (``matched_class``)
     and the profile's tracker run over each scenario, and the tracked pedestrians on each crossing
     (:func:`roadside.traffic.crossings.twin_crossing_table`) are set beside SUMO's fcd. Returns the rows per
     crossing (``scenario``, ``crossing``, ``arm``, ``twin``, ``sumo``, ``difference``) and per crossing and
@@ -397,7 +430,8 @@ def twin_crossing_rows(profile: Profile, matched_class: str = "lidar",
     data = ensure_road_user_data(profile)
     folder = ensure_road_user_set(profile, workers=1, progress=progress)
     cam = camera_predictions(p, data, "test", progress, on=folder)
-    lid = lidar_predictions(p, data, "test", LIDAR_VARIANT, progress, on=folder)
+    lid = lidar_predictions(detector_profile(profile, True, lidar_kind), data, "test", LIDAR_VARIANT, progress,
+                            on=folder)
     truths, dets, calibs = load_split(folder, cam, "test", p, lidar_root=lid)
     position = {t.frame_id: i for i, t in enumerate(truths)}
     index = json.loads((folder / "road_users.json").read_text())

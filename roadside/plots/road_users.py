@@ -96,26 +96,28 @@ def plot_crossing_counts(rows: list[dict], key: str = "truth", label: str = "gro
     return fig
 
 
-def plot_class_ap(lidar_rows: list[dict], camera_rows: list[dict]) -> Figure:
-    """The road-user detectors per class: PointPillars' 3D AP R40 by distance band (at each class's overlap) and
-    YOLO's AP50 over every box and over boxes of at least 25 px, each beside the vehicle-only detectors' vehicle AP."""
+def plot_class_ap(lidar_rows: list[dict], camera_rows: list[dict], band: str = "0-30") -> Figure:
+    """The road-user detectors per class: each PointPillars' 3D AP R40 within ``band`` (at each class's overlap:
+    vehicles 0.7, road users 0.5), the vehicle-only model's vehicle AP beside them; YOLO's AP50 over every box and
+    over boxes of at least 25 px, the vehicle-only YOLO's as a line."""
     fig, (a3, a2) = plt.subplots(1, 2, figsize=(11, 3.8), dpi=100, gridspec_kw={"width_ratios": [3, 2]})
-    bands = [b for b in dict.fromkeys(r["band"] for r in lidar_rows) if b != "overall"]
-    series = [("users", c) for c in CLASS_COLORS] + [("vehicles", "vehicle")]
-    width = 0.8 / len(series)
-    for i, (det, cls) in enumerate(series):
-        rows = {r["band"]: r for r in lidar_rows if r["detectors"] == det and r["class"] == cls}
-        values = [rows.get(b, {}).get("ap3d_r40") for b in bands]
-        x = np.arange(len(bands)) + (i - (len(series) - 1) / 2) * width
-        iou = next(iter(rows.values()))["iou"] if rows else ""
-        a3.bar(x, [np.nan if v is None else v for v in values], width, color=CLASS_COLORS[cls],
-               hatch="//" if det == "vehicles" else None, edgecolor="black", linewidth=0.5,
-               label=f"{cls} (IoU {iou:g})" + (", vehicle-only model" if det == "vehicles" else ""))
-    a3.set_xticks(np.arange(len(bands)), [f"{b} m" for b in bands])
-    a3.set_ylabel("3D AP R40 (%)")
-    a3.set_title("PointPillars roadside360, test split", fontsize=10)
+    detectors = list(dict.fromkeys(r["detectors"] for r in lidar_rows))
+    names = list(CLASS_COLORS)
+    width = 0.8 / max(len(detectors), 1)
+    shades = {d: 0.35 + 0.65 * i / max(len(detectors) - 1, 1) for i, d in enumerate(detectors)}
+    for i, det in enumerate(detectors):
+        rows = {r["class"]: r for r in lidar_rows if r["detectors"] == det and r["band"] == band}
+        values = [rows.get(c, {}).get("ap3d_r40") for c in names]
+        x = np.arange(len(names)) + (i - (len(detectors) - 1) / 2) * width
+        steps = next(iter(rows.values())).get("steps", "") if rows else ""
+        pillar = next(iter(rows.values())).get("pillar_m", "") if rows else ""
+        a3.bar(x, [np.nan if v is None else v for v in values], width, color=plt.cm.viridis(shades[det]),
+               edgecolor="black", linewidth=0.5, label=f"{det} ({steps} steps, {pillar} m pillars)")
+    a3.set_xticks(np.arange(len(names)), [f"{c}\n(IoU {0.7 if c == 'vehicle' else 0.5:g})" for c in names])
+    a3.set_ylabel(f"3D AP R40 (%), {band} m")
+    a3.set_title("PointPillars, test split", fontsize=10)
     a3.set_ylim(0, 100)
-    a3.legend(fontsize=7)
+    a3.legend(fontsize=7, loc="upper right")
     names = [c for c in CLASS_COLORS]
     users = {r["class"]: r for r in camera_rows if r["detectors"] == "users"}
     x = np.arange(len(names))
@@ -130,7 +132,7 @@ def plot_class_ap(lidar_rows: list[dict], camera_rows: list[dict]) -> Figure:
     a2.set_ylabel("COCO AP50 (%)")
     a2.set_ylim(0, 100)
     a2.set_title("YOLO, four cameras, test split", fontsize=10)
-    a2.legend(fontsize=7)
+    a2.legend(fontsize=7, loc="lower right")
     fig.tight_layout()
     return fig
 

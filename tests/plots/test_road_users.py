@@ -38,7 +38,7 @@ def test_class_ap_and_confusion_figures_are_readable_pngs(tmp_path):
               for c in ("vehicle", "Pedestrian", "Cyclist")] + [{"detectors": "vehicles", "class": "vehicle",
                                                                  "coco_ap50": 72.0, "ap50_min25px": 81.0}]
     fig = plot_class_ap(lidar, camera)
-    assert len(fig.axes) == 2 and len(fig.axes[0].patches) == 4 * 2  # four series over two bands
+    assert len(fig.axes) == 2 and len(fig.axes[0].patches) == 2 * 3  # two detectors over three classes
     fig.savefig(tmp_path / "ap.png", dpi=90)
     plt.close(fig)
     rows = [{"guess": g, "true_class": t, "as_vehicle": 5 if t == "vehicle" else 1, "as_Pedestrian": 2 if t == "Pedestrian" else 0,
