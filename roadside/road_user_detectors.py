@@ -2,15 +2,18 @@
 
 The paper's detectors know one class, the vehicle. Here a frame dataset with pedestrians and cyclists is
 recorded (:func:`road_user_data_profile`: the profile's rig and traffic, ``road_users`` on, the size of
-``study.road_user_detectors``) and four runs train on it under fixed budgets (:func:`detector_profile`):
+``study.road_user_detectors``) and the runs of :func:`road_user_jobs` train on it under fixed budgets
+(:func:`detector_profile`):
 
 * ``lidar_users``: PointPillars ``roadside360`` with one anchor class per road user beside the vehicle's
   (:class:`roadside.config.detect3d.AnchorConfig` ``road_users``);
 * ``camera_users``: YOLO with the classes vehicle, Pedestrian and Cyclist (``detect2d.road_users``);
 * ``lidar_vehicles`` and ``camera_vehicles``: the same two with the paper's vehicle class alone, on the same
-  frames and budgets: what "vehicle AP within 1 point of the vehicle-only detectors" is measured against.
+  frames and budgets: what "vehicle AP within 1 point of the vehicle-only detectors" is measured against;
+* ``lidar_users_near`` (finer pillars over a smaller square, the same cost a step) and, when the profile
+  sets ``long_lidar_steps``, ``lidar_users_long`` (a longer budget): where the road users' AP goes.
 
-:func:`score_road_user_detectors` scores all four on the test split with the one evaluator, per class at
+:func:`score_road_user_detectors` scores them all on the test split with the one evaluator, per class at
 KITTI's overlaps (vehicles 0.7 and 0.5, pedestrians and cyclists 0.5 and 0.25): PointPillars' 3D and BEV
 AP R40 by distance band inside its field, YOLO's COCO AP50 per class over every box and over boxes of at
 least 25 px (:func:`roadside.detect2d.report.ap50_by_class`) and KITTI's AP R40 (moderate) per class.
@@ -64,8 +67,6 @@ LIDAR_VARIANT = "roadside360"
 CLASSES = ("vehicle",) + ROAD_USER_TYPES
 #: Camera boxes this tall or taller count for the per-class AP50 of the issue's camera goal.
 MIN_BOX_PX = 25.0
-
-
 #: The PointPillars kinds beside the main one (``""``): finer pillars near the pole, a longer budget.
 LIDAR_KINDS = ("near", "long")
 
