@@ -111,6 +111,18 @@ def _study_placement_detectors(args: argparse.Namespace) -> int:
     return train_placement_detectors(profile, args.profile, lanes=args.lanes, workers=args.workers, poll_s=args.poll_s)
 
 
+def _add_lane_arguments(parser: argparse.ArgumentParser, recorded: str) -> None:
+    """The arguments of a study that records ``recorded`` and then trains its jobs on lanes sharing them."""
+    parser.add_argument("--profile", default="cpu", help="profile name (configs/NAME.yaml) or YAML path")
+    parser.add_argument("--lanes", type=int, default=2, help="lane processes side by side (one thread each on 2 cores)")
+    parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
+                        help=f"scenario processes recording {recorded} (before the lanes start)")
+    parser.add_argument("--poll-s", type=float, default=60.0, help="seconds between the lanes' progress lines")
+    parser.add_argument("--lane", action="store_true", help="run as one lane (what the driver starts)")
+    parser.add_argument("--threads", type=int, default=0, help="torch threads of a lane (0: the profile's)")
+    parser.add_argument("--no-progress", action="store_true", help="no per-epoch progress bars in a lane")
+
+
 def _study_road_user_detectors(args: argparse.Namespace) -> int:
     from roadside.config import load_profile
     from roadside.road_user_detectors import train_lane, train_road_user_detectors
@@ -558,27 +570,13 @@ def build_parser() -> argparse.ArgumentParser:
     pd = st_sub.add_parser("placement-detectors", help="record a dataset at each height of study.placement_detectors "
                                                        "and train YOLO and PointPillars there, --lanes processes "
                                                        "sharing the jobs (notebook 12 scores them); resumes")
-    pd.add_argument("--profile", default="cpu", help="profile name (configs/NAME.yaml) or YAML path")
-    pd.add_argument("--lanes", type=int, default=2, help="lane processes side by side (one thread each on 2 cores)")
-    pd.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
-                    help="scenario processes recording the datasets (before the lanes start)")
-    pd.add_argument("--poll-s", type=float, default=60.0, help="seconds between the lanes' progress lines")
-    pd.add_argument("--lane", action="store_true", help="run as one lane (what the driver starts)")
-    pd.add_argument("--threads", type=int, default=0, help="torch threads of a lane (0: the profile's)")
-    pd.add_argument("--no-progress", action="store_true", help="no per-epoch progress bars in a lane")
+    _add_lane_arguments(pd, "the datasets")
     pd.set_defaults(func=_study_placement_detectors)
     ru = st_sub.add_parser("road-user-detectors", help="record a frame dataset with pedestrians and cyclists "
                                                        "(study.road_user_detectors) and train YOLO and PointPillars "
                                                        "with and without them as classes, --lanes processes sharing "
                                                        "the jobs (notebook 10 scores them); resumes")
-    ru.add_argument("--profile", default="cpu", help="profile name (configs/NAME.yaml) or YAML path")
-    ru.add_argument("--lanes", type=int, default=2, help="lane processes side by side (one thread each on 2 cores)")
-    ru.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
-                    help="scenario processes recording the dataset (before the lanes start)")
-    ru.add_argument("--poll-s", type=float, default=60.0, help="seconds between the lanes' progress lines")
-    ru.add_argument("--lane", action="store_true", help="run as one lane (what the driver starts)")
-    ru.add_argument("--threads", type=int, default=0, help="torch threads of a lane (0: the profile's)")
-    ru.add_argument("--no-progress", action="store_true", help="no per-epoch progress bars in a lane")
+    _add_lane_arguments(ru, "the dataset")
     ru.set_defaults(func=_study_road_user_detectors)
     sc = sub.add_parser("simulate-conditions", help="record the profile's test scenarios under each of its conditions "
                                                     "(conditions.test: clear, fog_V, rain_R, night) into "

@@ -21,8 +21,6 @@ last epoch (every run folder is keyed by its configuration and data).
 from __future__ import annotations
 
 import dataclasses
-import functools
-import sys
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -38,7 +36,7 @@ from roadside.detect3d.report import BANDS, score_predictions, xy_range_of
 from roadside.paths import BUILD_DIR, DATA_DIR
 from roadside.pipeline import camera_predictions, camera_run, lidar_predictions, lidar_run
 from roadside.study.grid import Placement, placement_rig
-from roadside.training import TrainJob, lane_threads, run_lanes, run_shared, with_threads
+from roadside.training import run_keyed_jobs, study_lanes, with_threads
 
 #: The detectors trained at each placement, in job order (the longer LiDAR jobs first).
 DETECTORS = ("lidar", "camera")
@@ -130,10 +128,9 @@ def train_lane(profile: Profile, lock_dir: str | Path | None = None, threads: in
     """Run every job of ``jobs`` (default :func:`placement_jobs`) that no other lane holds, in order,
     each under its lock in ``lock_dir``; a finished job returns at once. Returns the jobs this lane ran
     or found finished (the others were held by another lane when this one reached them)."""
-    jobs = list(jobs) if jobs is not None else placement_jobs(profile)
-    shared = [TrainJob(j.key, functools.partial(job_run, profile, j, threads, progress)) for j in jobs]
-    done = run_shared(shared, lock_dir if lock_dir is not None else default_lock_dir(profile), "placement-detectors")
-    return [jobs[shared.index(job)] for job, _ in done]
+    return run_keyed_jobs(jobs if jobs is not None else placement_jobs(profile),
+                          lambda job: job_run(profile, job, threads, progress),
+                          lock_dir if lock_dir is not None else default_lock_dir(profile), "placement-detectors")
 
 
 def train_placement_detectors(profile: Profile, profile_arg: str, lanes: int = 2, workers: int = 2,
@@ -146,14 +143,8 @@ def train_placement_detectors(profile: Profile, profile_arg: str, lanes: int = 2
     finished by the lane that held it."""
     for h in profile.study.placement_detectors.heights_m:
         ensure_placement_data(profile, h, workers=workers)
-    threads = lane_threads(lanes=lanes)
-    cmd = [sys.executable, "-m", "roadside", "study", "placement-detectors", "--profile", profile_arg, "--lane",
-           "--threads", str(threads)]
-    status = run_lanes({f"lane{i}": cmd for i in range(lanes)},
-                       Path(log_dir) if log_dir is not None else BUILD_DIR / "logs", poll_s,
-                       f"placement-detectors-{profile.name}")
-    return status
-
+    return study_lanes("placement-detectors", profile_arg, f"placement-detectors-{profile.name}", lanes, poll_s,
+                       log_dir)
 
 
 def score_placement(profile: Profile, height_m: float, progress: bool = True) -> dict:

@@ -32,9 +32,7 @@ the dataset, then starts two lanes; a killed lane leaves no claim and a restart 
 from __future__ import annotations
 
 import dataclasses
-import functools
 import json
-import sys
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -56,7 +54,7 @@ from roadside.sim.outputs import read_fcd_persons
 from roadside.tables import save_table
 from roadside.taxonomy import ROAD_USER_TYPES
 from roadside.traffic.crossings import read_crossings, signal_cycle_s, twin_crossing_table
-from roadside.training import TrainJob, lane_threads, run_lanes, run_shared, with_threads
+from roadside.training import run_keyed_jobs, study_lanes, with_threads
 from roadside.twin.classes import GUESSES, choose_matched_class, class_confusion
 from roadside.twin.gain import load_split
 from roadside.twin.tracking import fuse_sequences, track_sequences
@@ -188,10 +186,9 @@ def train_lane(profile: Profile, lock_dir: str | Path | None = None, threads: in
                jobs: Iterable[RoadUserJob] | None = None, progress: bool = True) -> list[RoadUserJob]:
     """Run every job of ``jobs`` (default :func:`road_user_jobs`) that no other lane holds, in order, each under its
     lock in ``lock_dir``; returns the jobs this lane ran or found finished."""
-    jobs = list(jobs) if jobs is not None else road_user_jobs(profile)
-    shared = [TrainJob(j.key, functools.partial(job_run, profile, j, threads, progress)) for j in jobs]
-    done = run_shared(shared, lock_dir if lock_dir is not None else default_lock_dir(profile), "road-user-detectors")
-    return [jobs[shared.index(job)] for job, _ in done]
+    return run_keyed_jobs(jobs if jobs is not None else road_user_jobs(profile),
+                          lambda job: job_run(profile, job, threads, progress),
+                          lock_dir if lock_dir is not None else default_lock_dir(profile), "road-user-detectors")
 
 
 def train_road_user_detectors(profile: Profile, profile_arg: str, lanes: int = 2, workers: int = 2,
@@ -200,12 +197,7 @@ def train_road_user_detectors(profile: Profile, profile_arg: str, lanes: int = 2
     study road-user-detectors --profile PROFILE_ARG --lane``; logs ``build/logs/road-user-detectors-<profile>-
     lane<i>.log``) until every job is trained. Returns 0 or the first failing lane's exit status."""
     ensure_road_user_data(profile, workers=workers)
-    threads = lane_threads(lanes=lanes)
-    cmd = [sys.executable, "-m", "roadside", "study", "road-user-detectors", "--profile", profile_arg, "--lane",
-           "--threads", str(threads)]
-    return run_lanes({f"lane{i}": cmd for i in range(lanes)},
-                     Path(log_dir) if log_dir is not None else BUILD_DIR / "logs", poll_s,
-                     f"road-user-detectors-{profile.name}")
+    return study_lanes("road-user-detectors", profile_arg, f"road-user-detectors-{profile.name}", lanes, poll_s, log_dir)
 
 
 def _rounded(values: dict) -> dict:

@@ -182,6 +182,26 @@ def shared_lane(profile: Profile, data_root: str | Path, threads: int = 0,
     return [run for _, runs in done for run in runs]
 
 
+def run_keyed_jobs(jobs: Sequence, run: Callable, lock_dir: str | Path, label: str) -> list:
+    """One lane of a study's training: ``run(job)`` for each of ``jobs`` (anything with a ``key``) that no other
+    lane holds (:func:`run_shared`); returns the jobs this lane ran or found finished, in order."""
+    jobs = list(jobs)
+    shared = [TrainJob(j.key, functools.partial(run, j)) for j in jobs]
+    done = run_shared(shared, lock_dir, label)
+    return [jobs[shared.index(job)] for job, _ in done]
+
+
+def study_lanes(study: str, profile_arg: str, label: str, lanes: int = 2, poll_s: float = 60.0,
+                log_dir: str | Path | None = None) -> int:
+    """``lanes`` processes of ``python -m roadside study STUDY --profile PROFILE_ARG --lane`` (one thread each on
+    this 2-core machine: :func:`lane_threads`; logs ``build/logs/<label>-lane<i>.log``) until every job of the
+    study is trained (:func:`run_lanes`). Returns 0, or the first failing lane's exit status."""
+    cmd = [sys.executable, "-m", "roadside", "study", study, "--profile", profile_arg, "--lane",
+           "--threads", str(lane_threads(lanes=lanes))]
+    return run_lanes({f"lane{i}": cmd for i in range(lanes)},
+                     Path(log_dir) if log_dir is not None else BUILD_DIR / "logs", poll_s, label)
+
+
 def lane_threads(cores: int | None = None, lanes: int = 2) -> int:
     """CPU threads per lane when ``lanes`` lanes share ``cores`` cores (at least 1).
 

@@ -120,3 +120,33 @@ def test_a_table3_model_is_its_own_job_unless_its_settings_are_the_profiles():
     wider = dataclasses.replace(smoke, detect2d=dataclasses.replace(
         smoke.detect2d, train=dataclasses.replace(smoke.detect2d.train, threads=1)))
     assert table3_models(wider) == table3_models(smoke)  # threads decide how fast, not which run
+
+
+def test_keyed_jobs_of_a_study_skip_what_another_lane_holds_and_study_lanes_build_the_lane_command(tmp_path, monkeypatch,
+                                                                                                 hold_lock):
+    import dataclasses as dc
+
+    import roadside.training as training
+
+    @dc.dataclass(frozen=True)
+    class Job:
+        key: str
+
+    jobs = [Job("a"), Job("b"), Job("c")]
+    holder = hold_lock(tmp_path / "b.lock")
+    ran = []
+    try:
+        done = training.run_keyed_jobs(jobs, ran.append, tmp_path, "study")
+    finally:
+        holder.kill()
+        holder.wait()
+    assert done == [jobs[0], jobs[2]] and ran == done
+    seen = {}
+    monkeypatch.setattr(training, "run_lanes", lambda commands, log_dir, poll_s, label: seen.update(
+        commands=commands, log_dir=log_dir, poll_s=poll_s, label=label) or 0)
+    assert training.study_lanes("road-user-detectors", "smoke", "road-user-detectors-smoke", lanes=2, poll_s=5.0,
+                                log_dir=tmp_path) == 0
+    assert list(seen["commands"]) == ["lane0", "lane1"] and seen["label"] == "road-user-detectors-smoke"
+    cmd = seen["commands"]["lane0"]
+    assert cmd[1:8] == ["-m", "roadside", "study", "road-user-detectors", "--profile", "smoke", "--lane"]
+    assert cmd[-2:] == ["--threads", str(training.lane_threads(lanes=2))] and seen["log_dir"] == tmp_path
