@@ -183,12 +183,19 @@ class NightConfig:
 
     ``ambient`` is what is left of daylight (moon and sky glow, a fraction of the day's light);
     ``lamp_power`` the street lamps' and ``headlight_power`` each headlight's irradiance at 1 m
-    (in units of the day's light: a lit surface's day colour is its albedo), the headlights a cone of
-    ``headlight_cone_deg`` half-angle pitched ``headlight_pitch_deg`` down; tail lights and headlights
-    glow in the image as Gaussian spots of ``glow_radius_m``. The camera's auto gain brings the mean
-    level to ``target_level`` (at most ``max_gain``); its noise is shot noise at ``full_well_e``
-    electrons per full-scale pixel at unit gain plus ``read_noise_e`` of read noise, both amplified by
-    the gain (the standard photon-transfer model, EMVA 1288).
+    (in units of the day's light: a lit surface's day colour is its albedo, in linear light). The
+    headlights are low beams: ``headlight_cone_deg`` half-angle across the road, ``headlight_vertical_deg``
+    up and down about an axis pitched ``headlight_pitch_deg`` down (a low beam's light is aimed a degree
+    or two below the horizon and spreads a few degrees vertically, ECE R112's test points; the road
+    right in front of the car gets little of it). Tail lights and headlights glow in the image as
+    Gaussian spots of ``glow_radius_m``.
+
+    The camera meters like a camera with highlight protection: its gain brings the mean linear level
+    to ``target_level`` (0.18, the mid-grey of reflected-light metering) within ``[min_gain, max_gain]``,
+    but no higher than lets more than ``clip_share`` of the pixels clip. Its noise is shot noise at
+    ``full_well_e`` electrons per full-scale pixel at unit gain plus ``read_noise_e`` of read noise,
+    both amplified by the gain (the standard photon-transfer model, EMVA 1288); the linear signal is
+    encoded with the sRGB curve, as the day render is.
     """
 
     ambient: float = 0.004
@@ -197,10 +204,13 @@ class NightConfig:
     lamp_rgb: tuple[float, float, float] = (1.0, 0.78, 0.50)
     headlight_power: float = 120.0
     headlight_cone_deg: float = 22.0
-    headlight_pitch_deg: float = 3.0
-    glow_radius_m: float = 0.25
-    target_level: float = 0.25
+    headlight_pitch_deg: float = 1.5
+    headlight_vertical_deg: float = 6.0
+    glow_radius_m: float = 0.12
+    target_level: float = 0.18
+    min_gain: float = 0.25
     max_gain: float = 16.0
+    clip_share: float = 0.01
     full_well_e: float = 6000.0
     read_noise_e: float = 6.0
 
@@ -211,9 +221,11 @@ class NightConfig:
         _check(self.lamp_power >= 0 and self.headlight_power >= 0, "lamp_power/headlight_power", "must be >= 0")
         _check(0 < self.headlight_cone_deg < 90, "headlight_cone_deg", "must be in (0, 90)")
         _check(-45 <= self.headlight_pitch_deg <= 45, "headlight_pitch_deg", "must be in [-45, 45]")
+        _check(0 < self.headlight_vertical_deg < 90, "headlight_vertical_deg", "must be in (0, 90)")
         _check(0 < self.glow_radius_m <= 5, "glow_radius_m", "must be in (0, 5]")
         _check(0 < self.target_level <= 1, "target_level", "must be in (0, 1]")
-        _check(self.max_gain >= 1, "max_gain", "must be >= 1")
+        _check(0 < self.min_gain <= 1 <= self.max_gain, "min_gain/max_gain", "must satisfy 0 < min_gain <= 1 <= max_gain")
+        _check(0 <= self.clip_share < 1, "clip_share", "must be in [0, 1)")
         _check(self.full_well_e > 0 and self.read_noise_e >= 0, "full_well_e/read_noise_e", "must be > 0 / >= 0")
 
 
@@ -225,9 +237,15 @@ class ConditionsConfig:
     frame dataset's first ``test_scenarios`` test scenarios (0: all of them), the first
     ``frames_per_scenario`` frames of each (0: all), recorded again with the same seed (the same
     traffic, the same clear-weather sensors) and then the condition applied to the sensors.
+
+    ``train_mix`` (empty: clear weather, the default) makes the *frame dataset* a weather mix: frame
+    ``j`` of scenario ``i`` is recorded under ``train_mix[(i + j) % len(train_mix)]``, so every split
+    holds each condition in equal shares and the labels stay the clear ground truth (the detectors of
+    the weather-mix study, :mod:`roadside.condition_detectors`).
     """
 
     test: tuple[str, ...] = ("clear", "fog_100", "fog_300", "rain_20", "night")
+    train_mix: tuple[str, ...] = ()
     test_scenarios: int = 0
     frames_per_scenario: int = 0
     fog: FogConfig = field(default_factory=FogConfig)
@@ -242,9 +260,21 @@ class ConditionsConfig:
             except ConfigError as err:
                 raise ConfigError(f"test: {err}") from None
         _check(len(set(self.test)) == len(self.test), "test", f"lists a condition twice: {list(self.test)}")
+        for name in self.train_mix:
+            try:
+                parse_condition(name)
+            except ConfigError as err:
+                raise ConfigError(f"train_mix: {err}") from None
+        _check(len(set(self.train_mix)) == len(self.train_mix), "train_mix",
+               f"lists a condition twice: {list(self.train_mix)}")
         _check(self.test_scenarios >= 0, "test_scenarios", f"must be >= 0, got {self.test_scenarios}")
         _check(self.frames_per_scenario >= 0, "frames_per_scenario", f"must be >= 0, got {self.frames_per_scenario}")
 
     @property
     def conditions(self) -> tuple[Condition, ...]:
         return tuple(parse_condition(n) for n in self.test)
+
+    @property
+    def mix(self) -> tuple[Condition, ...]:
+        """The frame dataset's weather mix (``train_mix`` parsed; empty: clear weather)."""
+        return tuple(parse_condition(n) for n in self.train_mix)

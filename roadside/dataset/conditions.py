@@ -26,9 +26,10 @@ from roadside.dataset.record import ScenarioTask
 from roadside.dataset.simulate import finish_folder, frames_per_scenario, prepare_folder, run_scenarios
 from roadside.kitti.dataset import SPLITS
 from roadside.paths import DATA_DIR
+from roadside.sensors.conditions import MODEL_VERSION
 
-#: Bumped whenever what a condition set holds changes beyond the frame data (the sensor models).
-CONDITION_VERSION = 1
+#: The version of the sensor models, in every condition set's record (:data:`roadside.sensors.conditions.MODEL_VERSION`).
+CONDITION_VERSION = MODEL_VERSION
 
 
 def condition_record(profile: Profile, condition: Condition) -> dict:
@@ -72,26 +73,32 @@ def condition_tasks(profile: Profile, folders: dict[Condition, Path]) -> list[Sc
     return [ScenarioTask(profile, outputs[0][1], ds.seed, i, firsts[i], k, outputs=outputs) for i, k in zip(test, n)]
 
 
-def simulate_conditions(profile: Profile, names: list[str] | tuple[str, ...], root: str | Path, workers: int = 1,
-                        progress: bool = True) -> dict[str, Path]:
-    """Record the condition sets ``names`` into ``root/<name>/`` together (each frame rendered once),
-    resuming what is there; ``name -> folder``."""
-    root = Path(root)
+def _record_folders(profile: Profile, records: dict[Condition, dict], root: Path, tasks_of, workers: int,
+                    progress: bool, desc: str) -> dict[str, Path]:
+    """Record every condition of ``records`` into ``root/<name>/`` together (each frame rendered once, the tasks
+    ``tasks_of(folders)`` writing to every folder), every frame listed as test; ``name -> folder``."""
     if workers < 1:
         raise ExportError(f"--workers must be at least 1, got {workers}")
-    conditions = [parse_condition(n) for n in names]
-    folders = {c: root / c.name for c in conditions}
-    records = {c: condition_record(profile, c) for c in conditions}
+    folders = {c: root / c.name for c in records}
     for c, folder in folders.items():
         prepare_folder(profile, folder, records[c])
-    tasks = condition_tasks(profile, folders)
-    results = run_scenarios(tasks, workers, desc=f"conditions {root.name}", progress=progress)
+    results = run_scenarios(tasks_of(folders), workers, desc=desc, progress=progress)
     for c, folder in folders.items():
         splits: dict[str, list[str]] = {name: [] for name in SPLITS}
         for ids in results:
             splits["test"].extend(ids)
         finish_folder(folder, records[c], splits)
     return {c.name: folder for c, folder in folders.items()}
+
+
+def simulate_conditions(profile: Profile, names: list[str] | tuple[str, ...], root: str | Path, workers: int = 1,
+                        progress: bool = True) -> dict[str, Path]:
+    """Record the condition sets ``names`` into ``root/<name>/`` together (each frame rendered once),
+    resuming what is there; ``name -> folder``."""
+    root = Path(root)
+    records = {c: condition_record(profile, c) for c in (parse_condition(n) for n in names)}
+    return _record_folders(profile, records, root, lambda folders: condition_tasks(profile, folders), workers,
+                           progress, f"conditions {root.name}")
 
 
 def ensure_condition_sets(profile: Profile, root: str | Path | None = None, workers: int = 1,
@@ -109,3 +116,53 @@ def ensure_condition_sets(profile: Profile, root: str | Path | None = None, work
     if missing:
         simulate_conditions(profile, missing, root, workers=workers, progress=progress)
     return {name: root / name for name in names}
+
+
+def condition_sequence_record(profile: Profile, condition: Condition, sequences: int, seconds: float) -> dict:
+    """The run record of one condition sequence set: the condition set's record plus which sequences, how long."""
+    seq = {**to_dict(profile.sequences), "test_sequences_recorded": int(sequences), "seconds": float(seconds)}
+    return {**condition_record(profile, condition), "sequences": seq}
+
+
+def condition_sequences_dir(profile: Profile, sequences: int, seconds: float) -> Path:
+    """``data/<profile>-condseq-<fingerprint>``: one sub-folder per condition."""
+    key = fingerprint({"version": DATASET_VERSION, "condition_version": CONDITION_VERSION, "rig": profile.rig,
+                       "traffic": profile.traffic, "dataset": profile.dataset, "labels": profile.labels,
+                       "sequences": profile.sequences, "recorded": [int(sequences), float(seconds)],
+                       **road_user_record(profile)})
+    return DATA_DIR / f"{profile.name}-condseq-{key}"
+
+
+def condition_sequence_tasks(profile: Profile, folders: dict[Condition, Path], sequences: int,
+                             seconds: float) -> list[ScenarioTask]:
+    """The first ``sequences`` test sequences of the profile's sequence set (:mod:`roadside.dataset.sequences`:
+    the same scenarios, warm-up and rate), their first ``seconds`` each, every frame written to every folder."""
+    seq = profile.sequences
+    step = profile.traffic.step_length_s
+    n = max(1, min(seq.frames_per_sequence, int(round(seconds * seq.rate_hz))))
+    test = [k for k in range(seq.num_sequences) if seq.split_of(k) == "test"][:sequences]
+    if not test:
+        raise ExportError(f"profile {profile.name}: its sequences have no test sequence to record conditions of")
+    outputs = tuple(folders.items())
+    return [ScenarioTask(profile, outputs[0][1], profile.dataset.seed, seq.scenario_index(k), i * n, n,
+                         warmup_s=seq.warmup_s + step, every_steps=seq.every_steps(step), outputs=outputs)
+            for i, k in enumerate(test)]
+
+
+def ensure_condition_sequences(profile: Profile, names: list[str] | tuple[str, ...], sequences: int = 1,
+                               seconds: float = 20.0, root: str | Path | None = None, workers: int = 1,
+                               progress: bool = True) -> dict[str, Path]:
+    """The profile's first ``sequences`` test sequences (their first ``seconds``) under each condition of
+    ``names``, for the tracker per condition: ``name -> folder``; missing or stale ones are recorded together.
+    Frame ids are contiguous per sequence, so :func:`roadside.twin.tracking.sequences_of` finds them."""
+    root = Path(root if root is not None else condition_sequences_dir(profile, sequences, seconds))
+    conditions = [parse_condition(n) for n in names]
+    records = {c: condition_sequence_record(profile, c, sequences, seconds) for c in conditions}
+    missing = {c: r for c, r in records.items()
+               if not ((root / c.name / "manifest.json").is_file()
+                       and same_data(json.loads((root / c.name / "manifest.json").read_text()), r))}
+    if missing:
+        _record_folders(profile, missing, root,
+                        lambda folders: condition_sequence_tasks(profile, folders, sequences, seconds), workers,
+                        progress, f"condition sequences {root.name}")
+    return {c.name: root / c.name for c in conditions}

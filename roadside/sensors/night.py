@@ -10,16 +10,22 @@ daylight), and the night's irradiance from point sources, summed per pixel:
 * ambient ``ambient`` (moon and sky glow), the sky drawn as ``sky_rgb``;
 * street lamps (every luminaire of the world, ``roadside.scene.furniture.street_lamps_world``):
   cut-off luminaires, a cosine lobe pointing down, ``lamp_power * lamp_rgb * cos(nadir) max(0, n . l) / d^2``;
-* headlights (two per vehicle, at its front corners): cones of ``headlight_cone_deg`` half-angle pitched
-  ``headlight_pitch_deg`` down with a smooth ``cos^2`` fall-off to the cone's edge;
+* headlights (two per vehicle, at its front corners): low beams, ``headlight_cone_deg`` half-angle
+  across the road and ``headlight_vertical_deg`` up and down about an axis pitched
+  ``headlight_pitch_deg`` below the horizon, with a smooth fall-off to the beam's elliptical edge (the
+  road in the first metres before the car lies below the beam, as with a real low beam);
 * the lamps, headlights and tail lights themselves glow in the image as Gaussian spots where they are
   not hidden (their depth against the rendered depth).
 
 The irradiance is computed at half resolution and upsampled (it varies slowly; the albedo keeps full
-resolution). Then the camera: an auto gain brings the mean level to ``target_level`` (at most
-``max_gain``), and the photon-transfer model (EMVA 1288) adds shot noise (Poisson, ``full_well_e``
-electrons per full-scale pixel at unit gain) and read noise (``read_noise_e``), both amplified by the
-gain, so the darker the scene, the higher the gain and the noisier the image. No shadows from the
+resolution). The day render is sRGB-encoded, so its colours are linearised (IEC 61966-2-1) before
+they serve as albedo, and the camera's output is encoded back. The camera meters for mid-grey
+(``target_level`` in linear light) but, as cameras with highlight protection do, lowers its gain
+until no more than ``clip_share`` of the pixels clip (:func:`auto_gain`): a linear auto gain on the
+mean alone had burnt out the road under every headlight. The photon-transfer model (EMVA 1288) adds
+shot noise (Poisson, ``full_well_e`` electrons per full-scale pixel at unit gain) and read noise
+(``read_noise_e``), both amplified by the gain, so the darker the scene, the higher the gain and the
+noisier the image. No shadows from the
 lamps (the depth map holds no occluders between a lamp and a surface), no glare or bloom beyond the
 glow, no wet-road reflections. The LiDAR is its own light source: night does not change it.
 """
@@ -53,6 +59,26 @@ def vehicle_lights_world(boxes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.
     head = np.concatenate([base + half + side, base + half - side])
     tail = np.concatenate([base - half + side, base - half - side])
     return head, np.concatenate([fwd, fwd]), tail
+
+
+def srgb_to_linear(values: np.ndarray) -> np.ndarray:
+    """sRGB-encoded values in [0, 1] -> linear light (IEC 61966-2-1), any shape.
+
+    >>> srgb_to_linear(np.array([0.0, 0.5, 1.0])).round(4).tolist()
+    [0.0, 0.214, 1.0]
+    """
+    v = np.asarray(values, dtype=np.float64)
+    return np.where(v <= 0.04045, v / 12.92, ((v + 0.055) / 1.055) ** 2.4)
+
+
+def linear_to_srgb(values: np.ndarray) -> np.ndarray:
+    """Linear light -> sRGB-encoded values in [0, 1] (clipped first), any shape; the inverse of :func:`srgb_to_linear`.
+
+    >>> linear_to_srgb(np.array([0.0, 0.214, 2.0])).round(3).tolist()
+    [0.0, 0.5, 1.0]
+    """
+    v = np.clip(np.asarray(values, dtype=np.float64), 0.0, 1.0)
+    return np.where(v <= 0.0031308, 12.92 * v, 1.055 * v ** (1 / 2.4) - 0.055)
 
 
 def pixel_world_points(depth: np.ndarray, intrinsics: np.ndarray, cam_to_world: np.ndarray) -> np.ndarray:
@@ -99,14 +125,19 @@ def irradiance(points: np.ndarray, normals: np.ndarray, lamps: np.ndarray, heads
     heads = np.asarray(heads, dtype=np.float32).reshape(-1, 3)
     if len(heads):
         fwd = np.asarray(head_dirs, dtype=np.float32).reshape(-1, 3)
-        pitch = np.radians(config.headlight_pitch_deg)
-        axis = np.stack([fwd[:, 0] * np.cos(pitch), fwd[:, 1] * np.cos(pitch),
-                         np.full(len(fwd), -np.sin(pitch))], 1).astype(np.float32)
-        cone = np.float32(np.cos(np.radians(config.headlight_cone_deg)))
+        left = np.stack([-fwd[:, 1], fwd[:, 0]], 1)
         dist2 = np.maximum(xx - 2.0 * (x @ heads.T) + np.sum(heads * heads, 1)[None, :], 0.25)  # (P, H)
         inv = 1.0 / np.sqrt(dist2)
-        along = (x @ axis.T - np.sum(heads * axis, 1)[None, :]) * inv  # cos of the angle off the beam axis
-        spot = np.clip((along - cone) / (1.0 - cone), 0.0, 1.0) ** 2
+        ahead = x[:, :2] @ fwd[:, :2].T - np.sum(heads[:, :2] * fwd[:, :2], 1)[None, :]  # along the car, (P, H)
+        across = x[:, :2] @ left.T - np.sum(heads[:, :2] * left, 1)[None, :]
+        up = x[:, 2:3] - heads[None, :, 2]
+        front = ahead > 0.05
+        safe = np.where(front, ahead, 1.0)
+        tan_h = across / safe / np.float32(np.tan(np.radians(config.headlight_cone_deg)))
+        ground = np.sqrt(ahead * ahead + across * across) + 1e-6
+        tan_v = (up / ground + np.float32(np.tan(np.radians(config.headlight_pitch_deg)))) \
+            / np.float32(np.tan(np.radians(config.headlight_vertical_deg)))
+        spot = np.where(front, np.clip(1.0 - tan_h * tan_h - tan_v * tan_v, 0.0, 1.0) ** 2, 0.0)
         cos = np.clip((n @ heads.T - nx) * inv, 0.0, None)  # n . (p - x) / d: the surface faces the lamp
         e += (config.headlight_power * np.sum(spot * cos * inv * inv, 1))[:, None]
     return e.reshape(shape).astype(np.float64)
@@ -139,18 +170,35 @@ def add_glows(image: np.ndarray, depth: np.ndarray, sources: np.ndarray, rgb: tu
         image[v0:v1, u0:u1] += 2.0 * (gv[:, None] * gu[None, :])[..., None] * colour
 
 
-def sensor_noise(signal: np.ndarray, config: NightConfig, rng: np.random.Generator) -> tuple[np.ndarray, float]:
-    """Auto gain and photon-transfer noise: ``(..., 3)`` linear signal in [0, inf) -> uint8 and the gain used.
+def auto_gain(signal: np.ndarray, config: NightConfig) -> float:
+    """The camera's gain for a ``(..., 3)`` linear signal: mid-grey metering with highlight protection.
 
-    The gain brings the mean to ``target_level`` (1 to ``max_gain``); shot noise (Poisson of the
-    ``signal * full_well_e`` electrons) and read noise are added before the gain.
+    The gain that brings the mean (each pixel's level clipped at 1) to ``target_level``, lowered to the one
+    at which the brightest ``clip_share`` of the pixels (by their brightest channel) just reach full
+    scale, within ``[min_gain, max_gain]``.
     """
     mean = float(np.mean(np.minimum(signal, 1.0)))
-    gain = float(np.clip(config.target_level / max(mean, 1e-6), 1.0, config.max_gain))
+    gain = config.target_level / max(mean, 1e-6)
+    if config.clip_share > 0:
+        peak = np.asarray(signal, dtype=np.float64).max(axis=-1).ravel()
+        k = min(int(len(peak) * (1.0 - config.clip_share)), len(peak) - 1)
+        bright = float(np.partition(peak, k)[k])
+        gain = min(gain, 1.0 / max(bright, 1e-6))
+    return float(np.clip(gain, config.min_gain, config.max_gain))
+
+
+def sensor_noise(signal: np.ndarray, config: NightConfig, rng: np.random.Generator,
+                 gain: float | None = None) -> tuple[np.ndarray, float]:
+    """Photon-transfer noise at ``gain`` (default: :func:`auto_gain` of ``signal``): ``(..., 3)`` linear
+    signal in [0, inf) -> sRGB-encoded uint8 and the gain used.
+
+    Shot noise (Poisson of the ``signal * full_well_e`` electrons) and read noise are added before the gain.
+    """
+    gain = auto_gain(signal, config) if gain is None else float(gain)
     electrons = rng.poisson(np.clip(signal, 0.0, 4.0) * config.full_well_e).astype(np.float64)
     electrons += rng.normal(0.0, config.read_noise_e, size=electrons.shape)
-    out = electrons / config.full_well_e * gain
-    return np.clip(np.rint(out * 255.0), 0, 255).astype(np.uint8), gain
+    out = linear_to_srgb(electrons / config.full_well_e * gain)
+    return np.rint(out * 255.0).astype(np.uint8), gain
 
 
 def night_view(rgb: np.ndarray, depth: np.ndarray, intrinsics: np.ndarray, cam_to_world: np.ndarray,
@@ -174,15 +222,16 @@ def night_view(rgb: np.ndarray, depth: np.ndarray, intrinsics: np.ndarray, cam_t
     normals = surface_normals(pts, cam_to_world[:3, 3])
     e = irradiance(pts, normals, lamps, heads, head_dirs, config)
     e = np.repeat(np.repeat(e, 2, axis=0), 2, axis=1)[:h, :w]
-    albedo = rgb.astype(np.float64) / 255.0
+    albedo = srgb_to_linear(rgb.astype(np.float64) / 255.0)
     signal = albedo * e
     sky = depth <= 0
     signal[sky] = np.asarray(config.sky_rgb)
+    gain = auto_gain(signal, config)  # metered on the lit surfaces: the light sources themselves may clip
     world_to_cam = np.linalg.inv(cam_to_world)
     add_glows(signal, depth, lamps, config.lamp_rgb, intrinsics, world_to_cam, 2 * config.glow_radius_m)
     add_glows(signal, depth, heads, (1.0, 0.97, 0.9), intrinsics, world_to_cam, config.glow_radius_m)
     add_glows(signal, depth, tails, (0.9, 0.05, 0.03), intrinsics, world_to_cam, 0.6 * config.glow_radius_m)
-    return sensor_noise(signal, config, rng)
+    return sensor_noise(signal, config, rng, gain)
 
 
 def night_camera(rgb: np.ndarray, depth: np.ndarray, intrinsics: np.ndarray, cam_to_world: list[np.ndarray],

@@ -5,6 +5,10 @@ The expected values were computed on main before the ``road_users:`` section was
 on main just before the merge, d1f222c). A record is hashed over what :func:`~roadside.dataset.manifest.same_data`
 compares (the data's own keys and the profile's ``DATA_SECTIONS``): the full record also holds the detector,
 fusion and tracker sections, which change with every new setting there without touching the data.
+
+The condition sets' folders and records moved once since, on purpose: version 2 of the sensor models
+(:data:`roadside.sensors.conditions.MODEL_VERSION`, the night camera's metering and low beams) is part of
+every condition set's record, so the sets are recorded again. Frame datasets and sequences kept theirs.
 """
 
 import hashlib
@@ -21,12 +25,12 @@ from roadside.dataset.sequences import default_sequences_dir, sequence_record
 
 #: profile -> (dataset folder, sequences folder, conditions folder, run record, sequence record, condition record)
 BEFORE = {
-    "smoke": ("smoke-f9bcdf74ae", "smoke-seq-87ba543b97", "smoke-cond-fcd7ea2b79",
-              "878ada9bdd64020d", "27548431d98b91c8", "57ece94016037136"),
-    "cpu": ("cpu-a370d0ba77", "cpu-seq-e54dab69b9", "cpu-cond-23f20306d6",
-            "8a1b669a8a800e53", "c4e678813c60c9d3", "2c612fc2c59636f4"),
-    "paper": ("paper-96bfb6652e", "paper-seq-4a7e3ff335", "paper-cond-5616161a71",
-              "e840ded232c2cd5f", "7b9974977d6c1ffb", "8a24c8c40b32621e"),
+    "smoke": ("smoke-f9bcdf74ae", "smoke-seq-87ba543b97", "smoke-cond-5cf6e20e53",
+              "878ada9bdd64020d", "27548431d98b91c8", "e06e04c082510546"),
+    "cpu": ("cpu-a370d0ba77", "cpu-seq-e54dab69b9", "cpu-cond-9c40c36cf3",
+            "8a1b669a8a800e53", "c4e678813c60c9d3", "55e090021a6be0df"),
+    "paper": ("paper-96bfb6652e", "paper-seq-4a7e3ff335", "paper-cond-5cfa1633ac",
+              "e840ded232c2cd5f", "7b9974977d6c1ffb", "8026eb982883101d"),
 }
 
 #: sha256 of the smoke dataset's SUMO inputs (from its manifest), which the simulation reads.

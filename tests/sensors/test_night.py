@@ -62,3 +62,34 @@ def test_night_view_is_dark_but_lamps_show():
                         np.random.default_rng(0), cfg)
     assert unlit.mean() < 0.1 * rgb.mean()
     assert lit[30, 40].mean() > unlit[30, 40].mean() + 50
+
+
+def test_low_beams_leave_the_road_right_before_the_car_dark():
+    """A low beam is aimed just below the horizon: the road 3 m ahead gets little, 20 m ahead much more."""
+    head, fwd, _ = vehicle_lights_world(np.array([[0.0, 0.0, 0.75, 4.0, 2.0, 1.5, 0.0]]))
+    pts = np.array([[2.0 + 3.0, 0.0, 0.0], [2.0 + 20.0, 0.0, 0.0]])
+    cfg = NightConfig()
+    e = irradiance(pts, np.tile([0.0, 0.0, 1.0], (2, 1)), np.zeros((0, 3)), head, fwd, cfg) - cfg.ambient
+    assert e[0, 0] < 0.2 * e[1, 0]
+
+
+def test_srgb_round_trip():
+    from roadside.sensors.night import linear_to_srgb, srgb_to_linear
+
+    v = np.linspace(0.0, 1.0, 101)
+    assert np.allclose(linear_to_srgb(srgb_to_linear(v)), v, atol=1e-9)
+    assert srgb_to_linear(np.array([0.5]))[0] < 0.25  # the day render's mid-tones are darker in linear light
+
+
+def test_auto_gain_protects_the_highlights():
+    """A dark scene with a bright patch: the mean alone asks for a high gain, the patch caps it."""
+    from roadside.sensors.night import auto_gain
+
+    cfg = NightConfig()
+    dark = np.full((100, 100, 3), 0.005)
+    assert auto_gain(dark, cfg) == pytest.approx(cfg.max_gain)  # capped by max_gain
+    lit = dark.copy()
+    lit[:20, :20] = 0.5  # 4 % of the pixels, more than clip_share (1 %)
+    g = auto_gain(lit, cfg)
+    assert g == pytest.approx(1 / 0.5) and np.mean(lit.max(-1) * g > 1.0 + 1e-9) <= cfg.clip_share
+    assert auto_gain(lit, NightConfig(clip_share=0.0)) > g  # without protection: metered on the mean
