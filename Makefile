@@ -51,11 +51,13 @@ reproduce: setup ## the whole study under PROFILE (default cpu): dataset, traini
 	$(PY) -m roadside train --profile $(PROFILE)
 	$(PY) -m roadside study placement-detectors --profile $(PROFILE)
 	$(PY) -m roadside study road-user-detectors --profile $(PROFILE)
+	$(PY) -m roadside study condition-detectors --profile $(PROFILE)
 	$(PY) -m roadside notebooks --profile $(PROFILE) --out $(RESULTS)/notebooks --results results
 
-study-conditions: setup ## rain, fog and night (beyond the paper): the condition test sets of PROFILE, then notebook 11 into results/
+study-conditions: setup ## rain, fog and night (beyond the paper): the condition test sets of PROFILE, detectors trained on a weather mix (study.condition_detectors), then notebooks 11 and 14 into results/
 	$(PY) -m roadside simulate-conditions --profile $(PROFILE) --workers 1
-	$(PY) -m roadside notebooks --profile $(PROFILE) --out $(RESULTS)/notebooks --results results --only 11
+	$(PY) -m roadside study condition-detectors --profile $(PROFILE)
+	$(PY) -m roadside notebooks --profile $(PROFILE) --out $(RESULTS)/notebooks --results results --only 11 14
 
 study-road-users: setup ## pedestrians and cyclists (beyond the paper): the road-user set of PROFILE, detectors trained with them as classes (study.road_user_detectors), then notebook 10 into results/
 	$(PY) -m roadside simulate-road-users --profile $(PROFILE) --workers 1

@@ -98,6 +98,12 @@ study:
     near_range_m: 32.0
     near_pillar_m: 0.2
     long_lidar_steps: 2400
+# Detectors trained on a weather mix (python -m roadside study condition-detectors, make study-conditions, notebook
+# 14): the 3.17 m placement set above recorded again, each frame under one condition of the mix in turn
+# (intensities between the test sets'), the same budgets; tracked over the first 20 s of one test sequence.
+  condition_detectors:
+    train_mix: [clear, fog_75, fog_250, rain_10, rain_40, night]
+    track_conditions: [clear, fog_100, rain_20, night]
 # Condition test sets (python -m roadside simulate-conditions, make study-conditions): the first 25 frames of
 # both test scenarios, recorded once and written under each condition (9 x 50 frames, ~0.3 GB).
 conditions:

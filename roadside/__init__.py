@@ -45,7 +45,9 @@ applications               ``online`` (the near-real-time loop), ``realtime`` (i
                            statistics, counts per crossing against SUMO), ``placement_detectors`` (YOLO and
                            PointPillars trained at a few placements: AP against coverage),
                            ``road_user_detectors`` (YOLO and PointPillars with pedestrians and cyclists as
-                           classes: per-class AP, the fused class), ``notebooks``, ``cli``
+                           classes: per-class AP, the fused class), ``condition_detectors`` (YOLO and
+                           PointPillars trained on a weather mix against clear weather: AP, F1 and HOTA per
+                           condition), ``notebooks``, ``cli``
 =========================  ===============================================================================
 """
 
@@ -70,5 +72,5 @@ LAYERS = (
     "study",
     "explore",
     "online", "realtime", "pipeline", "robustness", "road_user_study", "training", "placement_detectors",
-    "road_user_detectors", "notebooks", "cli", "__main__",
+    "road_user_detectors", "condition_detectors", "notebooks", "cli", "__main__",
 )

@@ -99,16 +99,23 @@ def _study_placement(args: argparse.Namespace) -> int:
     return 0
 
 
-def _study_placement_detectors(args: argparse.Namespace) -> int:
+def _trained_study(args: argparse.Namespace, name: str, train_lane, train_all) -> int:
+    """A trained study's command: with ``--lane`` one lane process (the jobs no other lane holds), else the
+    driver that records the study's data and starts the lanes (``train_all``)."""
     from roadside.config import load_profile
-    from roadside.placement_detectors import train_lane, train_placement_detectors
 
     profile = load_profile(args.profile)  # errors: main, exit 2
-    if args.lane:  # one lane process of the driver below: the jobs no other lane holds
+    if args.lane:
         for job in train_lane(profile, threads=args.threads, progress=not args.no_progress):
-            print(f"placement-detectors: {job.key} done")
+            print(f"{name}: {job.key} done")
         return 0
-    return train_placement_detectors(profile, args.profile, lanes=args.lanes, workers=args.workers, poll_s=args.poll_s)
+    return train_all(profile, args.profile, lanes=args.lanes, workers=args.workers, poll_s=args.poll_s)
+
+
+def _study_placement_detectors(args: argparse.Namespace) -> int:
+    from roadside.placement_detectors import train_lane, train_placement_detectors
+
+    return _trained_study(args, "placement-detectors", train_lane, train_placement_detectors)
 
 
 def _add_lane_arguments(parser: argparse.ArgumentParser, recorded: str) -> None:
@@ -124,15 +131,15 @@ def _add_lane_arguments(parser: argparse.ArgumentParser, recorded: str) -> None:
 
 
 def _study_road_user_detectors(args: argparse.Namespace) -> int:
-    from roadside.config import load_profile
     from roadside.road_user_detectors import train_lane, train_road_user_detectors
 
-    profile = load_profile(args.profile)  # errors: main, exit 2
-    if args.lane:  # one lane process of the driver below: the jobs no other lane holds
-        for job in train_lane(profile, threads=args.threads, progress=not args.no_progress):
-            print(f"road-user-detectors: {job.key} done")
-        return 0
-    return train_road_user_detectors(profile, args.profile, lanes=args.lanes, workers=args.workers, poll_s=args.poll_s)
+    return _trained_study(args, "road-user-detectors", train_lane, train_road_user_detectors)
+
+
+def _study_condition_detectors(args: argparse.Namespace) -> int:
+    from roadside.condition_detectors import train_condition_detectors, train_lane
+
+    return _trained_study(args, "condition-detectors", train_lane, train_condition_detectors)
 
 
 def _simulate_sequences(args: argparse.Namespace) -> int:
@@ -578,6 +585,13 @@ def build_parser() -> argparse.ArgumentParser:
                                                        "the jobs (notebook 10 scores them); resumes")
     _add_lane_arguments(ru, "the dataset")
     ru.set_defaults(func=_study_road_user_detectors)
+    cd = st_sub.add_parser("condition-detectors", help="record the placement study's dataset at the rig's height "
+                                                       "again under a weather mix (study.condition_detectors) and "
+                                                       "train YOLO and PointPillars on it and on the clear one, "
+                                                       "--lanes processes sharing the jobs (notebook 11 scores "
+                                                       "them); resumes")
+    _add_lane_arguments(cd, "the datasets and condition sets")
+    cd.set_defaults(func=_study_condition_detectors)
     sc = sub.add_parser("simulate-conditions", help="record the profile's test scenarios under each of its conditions "
                                                     "(conditions.test: clear, fog_V, rain_R, night) into "
                                                     "data/<profile>-cond-<key>/<condition>/; resumes")

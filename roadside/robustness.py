@@ -36,7 +36,7 @@ from roadside.pipeline import camera_predictions, lidar_predictions, lidar_run
 from roadside.plots.conditions import plot_conditions_curves
 from roadside.tables import save_table
 from roadside.twin.gain import SYSTEMS, measure_gain_dataset, operating_point
-from roadside.twin.select import choose_operating_points_dataset
+from roadside.twin.select import OperatingPoints, choose_operating_points_dataset
 
 #: The adverse conditions must beat the better single sensor by this much (F1 points; issue 15's goal).
 GOAL_GAIN_POINTS = 5.0
@@ -118,10 +118,11 @@ def condition_row(name: str, folder: str | Path, profile: Profile, camera_pred: 
     return row, detail
 
 
-def run_study(profile: Profile, workers: int = 1, progress: bool = True) -> ConditionsStudy:
-    """Record (if missing) the profile's condition sets and score every one (module docstring)."""
-    data = ensure_dataset(profile)
-    sets = ensure_condition_sets(profile, workers=workers, progress=progress)
+def score_condition_sets(profile: Profile, data: str | Path, sets: dict[str, Path],
+                         progress: bool = True) -> tuple[list[dict], dict, OperatingPoints]:
+    """Score the detectors ``profile`` trains on the frame dataset ``data`` (trained first when missing) on
+    each condition set of ``sets`` (name -> folder), every system at its operating point chosen on
+    ``data``'s val split: the rows, the detail per condition and the chosen operating points."""
     val = {"pred_root": camera_predictions(profile, data, "val", progress=progress),
            "lidar_root": lidar_predictions(profile, data, "val", progress=progress)}
     points = choose_operating_points_dataset(data, profile=profile, split="val", **val)
@@ -134,6 +135,14 @@ def run_study(profile: Profile, workers: int = 1, progress: bool = True) -> Cond
         row, det = condition_row(name, folder, profile, cam, lid, xy, points.configs)
         rows.append(row)
         detail[name] = det
+    return rows, detail, points
+
+
+def run_study(profile: Profile, workers: int = 1, progress: bool = True) -> ConditionsStudy:
+    """Record (if missing) the profile's condition sets and score every one (module docstring)."""
+    data = ensure_dataset(profile)
+    sets = ensure_condition_sets(profile, workers=workers, progress=progress)
+    rows, detail, points = score_condition_sets(profile, data, sets, progress)
     return ConditionsStudy(profile=profile.name, rows=tuple(rows), detail=detail,
                            operating_points={s: operating_point(c) for s, c in points.configs.items()},
                            sets={k: str(v) for k, v in sets.items()})

@@ -30,3 +30,14 @@ def test_curves_plot_with_missing_values():
     rows[1]["2d ap50"] = math.nan
     fig = plot_conditions_curves(rows)
     assert len(fig.axes) == 2 and "no test set" in fig.axes[1].get_title()
+
+
+def test_mix_comparison_draws_a_bar_per_training_and_condition():
+    from roadside.plots.conditions import COMPARED_PANELS, plot_mix_comparison
+
+    rows = [{"training": t, **_row(n, k, v, g)} for t in ("clear", "mix")
+            for n, k, v, g in (("clear", "clear", 0.0, 0.0), ("night", "night", 0.0, 6.0))]
+    fig = plot_mix_comparison(rows, goal_gain_points=5.0)
+    assert len(fig.axes) == len(COMPARED_PANELS)
+    assert all(len(ax.patches) == 4 for ax in fig.axes)  # 2 trainings x 2 conditions
+    assert [t.get_text() for t in fig.axes[-1].get_xticklabels()] == ["clear", "night"]

@@ -11,7 +11,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from roadside.config.check import check as _check
+from roadside.config.check import ConfigError, check as _check
+from roadside.config.conditions import parse_condition
 
 
 def _unique(values: tuple, name: str) -> None:
@@ -170,9 +171,50 @@ class RoadUserDetectorsConfig:
 
 
 @dataclass(frozen=True)
+class ConditionDetectorsConfig:
+    """Detectors trained on a weather mix (``study.condition_detectors``; beyond the paper, issue 15).
+
+    The placement study's dataset at the rig's own height (``study.placement_detectors``: its frames,
+    scenarios and budgets) is recorded a second time with the same seed, every frame under one condition
+    of ``train_mix`` in turn (:attr:`roadside.config.conditions.ConditionsConfig.train_mix`), and YOLO and
+    PointPillars ``roadside360`` train on it under the same budgets as the clear-weather pair there. The
+    default mix holds clear weather and each kind of condition at intensities *between* those of the
+    test sets (fog 75 and 250 m, rain 10 and 40 mm/h), so the test conditions are not the ones trained on.
+    Both pairs are scored on condition test sets of that dataset's test scenarios, ``test_frames`` frames
+    of each (0: all); and tracked, for HOTA per condition, over the first ``track_sequences`` test
+    sequences of the profile's sequence set (their first ``track_seconds``, at the sequences' rate) under
+    each condition of ``track_conditions``.
+    """
+
+    train_mix: tuple[str, ...] = ("clear", "fog_75", "fog_250", "rain_10", "rain_40", "night")
+    test_frames: int = 0
+    track_conditions: tuple[str, ...] = ("clear", "fog_100", "rain_20", "night")
+    track_sequences: int = 1
+    track_seconds: float = 20.0
+
+    def __post_init__(self) -> None:
+        _check(len(self.train_mix) >= 2, "train_mix", "needs at least two conditions")
+        for name in self.train_mix:
+            try:
+                parse_condition(name)
+            except ConfigError as err:
+                raise ConfigError(f"train_mix: {err}") from None
+        _check(len(set(self.train_mix)) == len(self.train_mix), "train_mix", f"lists a condition twice: {list(self.train_mix)}")
+        _check(self.test_frames >= 0, "test_frames", f"must be >= 0, got {self.test_frames}")
+        for name in self.track_conditions:
+            try:
+                parse_condition(name)
+            except ConfigError as err:
+                raise ConfigError(f"track_conditions: {err}") from None
+        _check(1 <= self.track_sequences <= 1000, "track_sequences", f"must be in [1, 1000], got {self.track_sequences}")
+        _check(0 < self.track_seconds <= 3600, "track_seconds", f"must be in (0, 3600], got {self.track_seconds}")
+
+
+@dataclass(frozen=True)
 class StudyConfig:
     """Studies beyond the paper (``study:`` in a profile)."""
 
     placement: PlacementConfig = field(default_factory=PlacementConfig)
     placement_detectors: PlacementDetectorsConfig = field(default_factory=PlacementDetectorsConfig)
     road_user_detectors: RoadUserDetectorsConfig = field(default_factory=RoadUserDetectorsConfig)
+    condition_detectors: ConditionDetectorsConfig = field(default_factory=ConditionDetectorsConfig)

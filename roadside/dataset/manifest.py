@@ -11,6 +11,7 @@ from roadside import __version__
 from roadside.atomic import write_text_atomic
 from roadside.config import Profile, fingerprint, to_dict
 from roadside.digest import file_sha256
+from roadside.sensors.conditions import MODEL_VERSION
 
 #: Bumped whenever the code that makes the data changes what it writes (scene, sensors, ground truth):
 #: it is part of the run record and of the dataset folder's fingerprint, so old data is never reused.
@@ -37,16 +38,31 @@ def road_user_record(profile: Profile) -> dict:
     return {"road_users": to_dict(profile.road_users)} if profile.road_users.enabled else {}
 
 
+def condition_mix_record(profile: Profile) -> dict:
+    """``{"condition_mix": ...}`` when the profile's frame dataset is a weather mix (``conditions.train_mix``):
+    the conditions in order, the version of the sensor models and the settings of each model the mix uses;
+    else ``{}``, so clear-weather records, manifests and folder names keep their bytes.
+    """
+    cond = profile.conditions
+    if not cond.train_mix:
+        return {}
+    models = {"fog": cond.fog, "rain": cond.rain, "night": cond.night}
+    kinds = sorted({c.kind for c in cond.mix if c.kind in models})
+    return {"condition_mix": {"conditions": list(cond.train_mix), "model_version": MODEL_VERSION,
+                              "models": {k: to_dict(models[k]) for k in kinds}}}
+
+
 def run_record(profile: Profile, seed: int, frames: int) -> dict:
     """What a frame dataset is: version, profile, seed, frames (stored as ``.run.json`` and in the manifest).
 
     The profile's ``sequences``, ``conditions`` and ``road_users`` sections are left out of its profile: the
     frame dataset does not depend on the first two, and its ``.run.json`` and manifest keep the bytes they had
-    before those sections existed. Road users, when on, are a key of the record (:func:`road_user_record`).
+    before those sections existed. Road users, when on, are a key of the record (:func:`road_user_record`), and
+    so is a weather mix of the frames (:func:`condition_mix_record`).
     """
     profile_dict = {k: v for k, v in to_dict(profile).items() if k not in ("sequences", "conditions", "road_users")}
     return {"dataset_version": DATASET_VERSION, "profile": profile_dict, "seed": seed, "frames": frames,
-            **road_user_record(profile)}
+            **road_user_record(profile), **condition_mix_record(profile)}
 
 
 def same_data(stored: dict, record: dict) -> bool:
@@ -64,7 +80,7 @@ def same_data(stored: dict, record: dict) -> bool:
     """
     if any(stored.get(k) != record.get(k) for k in ("dataset_version", "seed", "frames", "sequences", "condition",
                                                     "condition_version", "road_users", "road_user_set",
-                                                    "road_user_set_version")):
+                                                    "road_user_set_version", "condition_mix")):
         return False
     sp, rp = stored.get("profile") or {}, record.get("profile") or {}
     return all(sp.get(k) == rp.get(k) for k in DATA_SECTIONS)
@@ -115,7 +131,8 @@ def dataset_record_fingerprint(profile: Profile) -> str:
     """Hash of what a profile's dataset depends on (the rig, traffic, dataset and label configs)."""
 
     return fingerprint({"version": DATASET_VERSION, "rig": profile.rig, "traffic": profile.traffic,
-                        "dataset": profile.dataset, "labels": profile.labels, **road_user_record(profile)})
+                        "dataset": profile.dataset, "labels": profile.labels, **road_user_record(profile),
+                        **condition_mix_record(profile)})
 
 
 def data_fingerprint(data_root: str | Path) -> str:

@@ -54,10 +54,14 @@ class ScenarioTask:
     sumo_outputs: bool = False
     outputs: tuple[tuple[Condition, Path], ...] = ()
 
-    @property
-    def targets(self) -> tuple[tuple[Condition, Path], ...]:
-        """The ``(condition, folder)`` pairs each frame is written to: ``outputs``, or clear into ``out_dir``."""
-        return self.outputs or ((CLEAR, self.out_dir),)
+    def targets(self, frame: int) -> tuple[tuple[Condition, Path], ...]:
+        """The ``(condition, folder)`` pairs frame ``frame`` (0-based, within the task) is written to:
+        ``outputs``; else ``out_dir`` under the profile's weather mix (``conditions.train_mix``: condition
+        ``(scenario_index + frame) % len(mix)``) or in clear weather."""
+        if self.outputs:
+            return self.outputs
+        mix = self.profile.conditions.mix
+        return ((mix[(self.scenario_index + frame) % len(mix)] if mix else CLEAR, self.out_dir),)
 
 
 def frame_id(index: int) -> str:
@@ -162,7 +166,7 @@ def record_scenario(task: ScenarioTask, ticks=None) -> list[str]:
         for j, fid in enumerate(ids):
             if j:
                 sim.advance(every)
-            todo = [(c, d) for c, d in task.targets if not frame_complete(d, fid, rig.num_cameras)]
+            todo = [(c, d) for c, d in task.targets(j) if not frame_complete(d, fid, rig.num_cameras)]
             if todo:
                 if suite is None:
                     suite = sensor_suite(profile, net, task.seed)

@@ -75,3 +75,48 @@ def plot_conditions_curves(rows: list[dict]):
     axes[0].legend(fontsize=8, loc="lower right")
     fig.tight_layout()
     return fig
+
+
+#: Panels of :func:`plot_mix_comparison`: row key -> panel title.
+COMPARED_PANELS = {
+    "2d ap50": "camera 2D AP50",
+    "3d ap r40 iou0.7": "LiDAR 3D AP R40 (IoU 0.7)",
+    "f1 fused": "fused twin F1",
+    "fused - best single": "fused F1 - better single sensor",
+}
+#: Bar colour of each training set.
+TRAINING_COLOURS = {"clear": "#7f7f7f", "mix": "#2ca02c"}
+
+
+def plot_mix_comparison(rows: list[dict], goal_gain_points: float | None = None):
+    """One panel per measure of :data:`COMPARED_PANELS`: a bar per condition and training set (rows of
+    :func:`roadside.condition_detectors.score_condition_detectors`, each with its ``training``); the fusion-gain
+    panel draws ``goal_gain_points`` as a dashed line."""
+    conditions = list(dict.fromkeys(r["condition"] for r in rows))
+    trainings = list(dict.fromkeys(r["training"] for r in rows))
+    by = {(r["training"], r["condition"]): r for r in rows}
+    fig, axes = plt.subplots(len(COMPARED_PANELS), 1, figsize=(max(8.0, 0.9 * len(conditions) + 2), 10.5), sharex=True)
+    x = np.arange(len(conditions))
+    width = 0.8 / max(len(trainings), 1)
+    for ax, (key, title) in zip(axes, COMPARED_PANELS.items()):
+        for i, training in enumerate(trainings):
+            y = [float(by[(training, c)][key]) if (training, c) in by and by[(training, c)][key] is not None
+                 else np.nan for c in conditions]
+            ax.bar(x + (i - (len(trainings) - 1) / 2) * width, y, width, label=f"trained on {training}",
+                   color=TRAINING_COLOURS.get(training))
+        if key == "fused - best single":
+            ax.axhline(0.0, color="black", linewidth=0.6)
+            if goal_gain_points is not None:
+                ax.axhline(goal_gain_points, color="#d62728", linestyle="--", linewidth=0.9,
+                           label=f"goal +{goal_gain_points:g}")
+            ax.set_ylabel("F1 points")
+        else:
+            ax.set_ylim(0, 100)
+            ax.set_ylabel("percent")
+        ax.set_title(title, fontsize=10)
+        ax.grid(axis="y", alpha=0.3)
+    axes[0].legend(fontsize=8, loc="lower left")
+    axes[-1].legend(fontsize=8, loc="upper right")
+    axes[-1].set_xticks(x, conditions, rotation=30)
+    fig.tight_layout()
+    return fig

@@ -32,3 +32,15 @@ def test_profiles_load_and_a_bad_condition_names_file_and_key(tmp_path):
     path.write_text("conditions:\n  test: [clear, clear]\n")
     with pytest.raises(ConfigError, match="twice"):
         load_profile(path)
+
+
+def test_train_mix_is_checked_and_parsed(tmp_path):
+    assert ConditionsConfig().mix == ()  # clear weather by default
+    assert [c.name for c in ConditionsConfig(train_mix=("clear", "fog_75")).mix] == ["clear", "fog_75"]
+    path = tmp_path / "p.yaml"
+    path.write_text("conditions:\n  train_mix: [clear, snow_3]\n")
+    with pytest.raises(ConfigError, match="conditions.train_mix"):
+        load_profile(path)
+    path.write_text("study:\n  condition_detectors:\n    train_mix: [night]\n")
+    with pytest.raises(ConfigError, match="study.condition_detectors.train_mix: needs at least two"):
+        load_profile(path)

@@ -34,7 +34,7 @@ def _files(folder, sub, fid):
 def test_tasks_are_the_frame_datasets_test_frames(profile, tmp_path):
     tasks = condition_tasks(profile, {c: tmp_path / c.name for c in profile.conditions.conditions})
     assert [(t.scenario_index, t.first_id, t.frames) for t in tasks] == [(2, 12, 1)]  # smoke: test = scenario 2
-    assert {c.name for c, _ in tasks[0].targets} == set(NAMES)
+    assert {c.name for c, _ in tasks[0].targets(0)} == set(NAMES)
     assert default_conditions_dir(profile).name.startswith("smoke-cond-")
 
 
@@ -87,3 +87,28 @@ def test_night_is_darker_and_resume_records_nothing(sets, profile, tmp_path_fact
     stamp = (sets["night"] / "manifest.json").stat().st_mtime_ns
     again = ensure_condition_sets(profile, sets["night"].parent, workers=1, progress=False)
     assert again == sets and (sets["night"] / "manifest.json").stat().st_mtime_ns == stamp
+
+
+def test_condition_sequences_are_contiguous_and_share_their_labels(profile, tmp_path):
+    """Three frames of the smoke test sequence at 10 Hz under clear and night: the same ids and labels, one
+    sequence, the night darker; recording again writes nothing."""
+    from roadside.dataset.conditions import ensure_condition_sequences
+    from roadside.twin.tracking import sequences_of
+    from roadside.twin.gain import load_split
+
+    seqs = ensure_condition_sequences(profile, ("clear", "night"), sequences=1, seconds=0.3, root=tmp_path,
+                                      workers=1, progress=False)
+    clear, night = KittiDataset(seqs["clear"]), KittiDataset(seqs["night"])
+    ids = clear.frame_ids("test")
+    assert len(ids) == 3 and ids == night.frame_ids("test") and [int(i) for i in ids] == [0, 1, 2]
+    assert all(_files(seqs["clear"], "label_velo", f"{i}.txt") == _files(seqs["night"], "label_velo", f"{i}.txt")
+               for i in ids)
+    times = [clear.meta(i).time_s for i in ids]
+    assert np.allclose(np.diff(times), 1.0 / profile.sequences.rate_hz)
+    assert night.image(ids[0], 0).mean() < clear.image(ids[0], 0).mean()
+    truths, _, _ = load_split(seqs["clear"], seqs["clear"], "test", profile, missing="empty")
+    assert sequences_of(truths) == [[0, 1, 2]]
+    stamp = (seqs["night"] / "manifest.json").stat().st_mtime_ns
+    again = ensure_condition_sequences(profile, ("clear", "night"), sequences=1, seconds=0.3, root=tmp_path,
+                                       workers=1, progress=False)
+    assert again == seqs and (seqs["night"] / "manifest.json").stat().st_mtime_ns == stamp
