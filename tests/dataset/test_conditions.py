@@ -93,8 +93,8 @@ def test_condition_sequences_are_contiguous_and_share_their_labels(profile, tmp_
     """Three frames of the smoke test sequence at 10 Hz under clear and night: the same ids and labels, one
     sequence, the night darker; recording again writes nothing."""
     from roadside.dataset.conditions import ensure_condition_sequences
-    from roadside.twin.tracking import sequences_of
     from roadside.twin.gain import load_split
+    from roadside.twin.tracking import sequences_of
 
     seqs = ensure_condition_sequences(profile, ("clear", "night"), sequences=1, seconds=0.3, root=tmp_path,
                                       workers=1, progress=False)
