@@ -1,4 +1,4 @@
-# Sized for a 2-core CPU machine: make reproduce runs the whole study in about 5 h (README: where the time goes).
+# Sized for a 2-core CPU machine: make reproduce runs the whole study in about 6 h (README: where the time goes).
 name: cpu
 dataset:
   frames: 1200            # 12 scenarios x 100 frames: 800 train, 200 val, 200 test
