@@ -115,8 +115,8 @@ def plot_mix_comparison(rows: list[dict], goal_gain_points: float | None = None)
             ax.set_ylabel("percent")
         ax.set_title(title, fontsize=10)
         ax.grid(axis="y", alpha=0.3)
-    axes[0].legend(fontsize=8, loc="lower left")
-    axes[-1].legend(fontsize=8, loc="upper right")
+    handles, labels = axes[-1].get_legend_handles_labels()  # the training sets and, there, the goal line
+    fig.legend(handles, labels, loc="upper center", ncol=len(labels), fontsize=9, frameon=False)
     axes[-1].set_xticks(x, conditions, rotation=30)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 1 - 0.35 / fig.get_figheight()))  # room for the legend above the panels
     return fig
