@@ -76,7 +76,8 @@ study:
     num_scenarios: 3
     camera_epochs: 1
     lidar_steps: 2
-  condition_detectors:    # the 3.17 m placement set under the mix, one second of the test sequence per condition: notebook 14's path
+  condition_detectors:    # the 3.17 m placement set under the mix, one second of the test sequence under two conditions: notebook 14's path
+    track_conditions: [clear, night]
     track_seconds: 1.0
 # Condition test sets (python -m roadside simulate-conditions): the first frame of the one test scenario per condition.
 conditions:
