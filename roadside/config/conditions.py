@@ -75,6 +75,22 @@ def parse_condition(name: str) -> Condition:
     return Condition(m.group(2), float(m.group(3)))
 
 
+def check_condition_names(names: tuple[str, ...], field: str) -> None:
+    """``ConfigError("field: ...")`` unless every name of ``names`` parses (:func:`parse_condition`) and none repeats.
+
+    >>> check_condition_names(("clear", "clear"), "test")
+    Traceback (most recent call last):
+    ...
+    roadside.config.check.ConfigError: test: lists a condition twice: ['clear', 'clear']
+    """
+    for name in names:
+        try:
+            parse_condition(name)
+        except ConfigError as err:
+            raise ConfigError(f"{field}: {err}") from None
+    _check(len(set(names)) == len(names), field, f"lists a condition twice: {list(names)}")
+
+
 @dataclass(frozen=True)
 class FogConfig:
     """Fog (:mod:`roadside.sensors.fog`).
@@ -254,19 +270,8 @@ class ConditionsConfig:
 
     def __post_init__(self) -> None:
         _check(len(self.test) >= 1, "test", "needs at least one condition")
-        for name in self.test:
-            try:
-                parse_condition(name)
-            except ConfigError as err:
-                raise ConfigError(f"test: {err}") from None
-        _check(len(set(self.test)) == len(self.test), "test", f"lists a condition twice: {list(self.test)}")
-        for name in self.train_mix:
-            try:
-                parse_condition(name)
-            except ConfigError as err:
-                raise ConfigError(f"train_mix: {err}") from None
-        _check(len(set(self.train_mix)) == len(self.train_mix), "train_mix",
-               f"lists a condition twice: {list(self.train_mix)}")
+        check_condition_names(self.test, "test")
+        check_condition_names(self.train_mix, "train_mix")
         _check(self.test_scenarios >= 0, "test_scenarios", f"must be >= 0, got {self.test_scenarios}")
         _check(self.frames_per_scenario >= 0, "frames_per_scenario", f"must be >= 0, got {self.frames_per_scenario}")
 

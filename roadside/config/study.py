@@ -11,8 +11,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from roadside.config.check import ConfigError, check as _check
-from roadside.config.conditions import parse_condition
+from roadside.config.check import check as _check
+from roadside.config.conditions import check_condition_names
 
 
 def _unique(values: tuple, name: str) -> None:
@@ -194,18 +194,9 @@ class ConditionDetectorsConfig:
 
     def __post_init__(self) -> None:
         _check(len(self.train_mix) >= 2, "train_mix", "needs at least two conditions")
-        for name in self.train_mix:
-            try:
-                parse_condition(name)
-            except ConfigError as err:
-                raise ConfigError(f"train_mix: {err}") from None
-        _check(len(set(self.train_mix)) == len(self.train_mix), "train_mix", f"lists a condition twice: {list(self.train_mix)}")
+        check_condition_names(self.train_mix, "train_mix")
         _check(self.test_frames >= 0, "test_frames", f"must be >= 0, got {self.test_frames}")
-        for name in self.track_conditions:
-            try:
-                parse_condition(name)
-            except ConfigError as err:
-                raise ConfigError(f"track_conditions: {err}") from None
+        check_condition_names(self.track_conditions, "track_conditions")
         _check(1 <= self.track_sequences <= 1000, "track_sequences", f"must be in [1, 1000], got {self.track_sequences}")
         _check(0 < self.track_seconds <= 3600, "track_seconds", f"must be in (0, 3600], got {self.track_seconds}")
 
