@@ -32,22 +32,18 @@ import torch
 from roadside.atomic import write_with
 from roadside.config.detect2d import Infer2DConfig
 from roadside.detect2d.model import LoadedModel
-
-
-def cpu_has_amx() -> bool:
-    """Whether this CPU has AMX tiles (where BF16 convolutions run several times faster than FP32)."""
-    probe = getattr(torch.cpu, "_is_amx_tile_supported", None)
-    return bool(probe()) if probe is not None else False
+from roadside.flops import cpu_has_native_bf16
 
 
 def resolve_precision(precision: str) -> str:
-    """``fp32`` or ``bf16`` for an :class:`Infer2DConfig` precision (``auto``: bf16 where the CPU has AMX).
+    """``fp32`` or ``bf16`` for an :class:`Infer2DConfig` precision (``auto``: bf16 where the CPU has it in
+    hardware, :func:`roadside.flops.cpu_has_native_bf16`).
 
     >>> resolve_precision("fp32")
     'fp32'
     """
     if precision == "auto":
-        return "bf16" if cpu_has_amx() else "fp32"
+        return "bf16" if cpu_has_native_bf16() else "fp32"
     return precision
 
 
@@ -175,6 +171,32 @@ class OnnxRunner:
         return torch.from_numpy(out)
 
 
+#: The INT8 recipe's version, part of an INT8 model's cache name: a cached model of an older recipe is never reused.
+#: 1: NNCF's default, every op quantised (COCO AP50 -6.6 on the cpu test split); 2: the head's decoding in float,
+#: the MIXED preset (symmetric weights, asymmetric activations).
+INT8_RECIPE = 2
+
+
+def head_decode_patterns(net: torch.nn.Module) -> list[str]:
+    """NNCF ignored-scope patterns for the detection head's own decoding: the DFL and the ops of the head
+    module itself (anchor points plus distances, the concats), but not its convolutions.
+
+    NNCF's default recipe quantises that box arithmetic too: pixel coordinates up to the input's width
+    pass through 8 bits, in steps of about 2 px at 512 px (an untrained yolov5n at 160x128: boxes 2.07 px
+    off with it, 3e-5 px without, scores the same). The head's convolutions, the real work, stay INT8.
+    This is the split of ultralytics' own OpenVINO INT8 export (its ignored scope: the head's Add, Sub,
+    Mul, Div, the DFL and the sigmoid), here by the traced module path (``...model.<i>/aten::...``,
+    ``...model.<i>.dfl...``).
+
+    >>> net = torch.nn.Module()
+    >>> net.model = torch.nn.Sequential(*[torch.nn.Identity() for _ in range(25)])  # yolov5n: 24 layers, then the head
+    >>> print(*head_decode_patterns(net))
+    .*\\.model\\.24/.* .*\\.model\\.24\\.dfl[./].*
+    """
+    i = len(net.model) - 1
+    return [rf".*\.model\.{i}/.*", rf".*\.model\.{i}\.dfl[./].*"]
+
+
 class _Uint8Input(torch.nn.Module):
     """``(B, H, W, 3)`` uint8 -> the head output: the float conversion and layout change inside the graph."""
 
@@ -218,7 +240,7 @@ class OpenVinoRunner:
 
     def _path(self, shape: tuple[int, ...]) -> Path:
         tag = "x".join(map(str, shape))
-        kind = f"int8-{self.calibration_tag}" if self.precision == "int8" else "float"
+        kind = f"int8{INT8_RECIPE}-{self.calibration_tag}" if self.precision == "int8" else "float"
         return self.folder / f"{self.digest}-{tag}-{kind}.xml"
 
     def _convert(self, shape: tuple[int, ...], path: Path) -> None:
@@ -256,7 +278,10 @@ class OpenVinoRunner:
         if not batches:
             raise ValueError(f"{path}: no cached INT8 model, and no calibration images to make one "
                              "(detect2d.infer.calibration_frames training frames)")
-        return nncf.quantize(ov_model, nncf.Dataset(batches), subset_size=len(batches))
+        return nncf.quantize(ov_model, nncf.Dataset(batches), subset_size=len(batches),
+                             preset=nncf.QuantizationPreset.MIXED,
+                             ignored_scope=nncf.IgnoredScope(patterns=head_decode_patterns(self.model.net),
+                                                             types=["Sigmoid"], validate=False))
 
     def __call__(self, batch: np.ndarray) -> torch.Tensor:
         batch = np.ascontiguousarray(batch)

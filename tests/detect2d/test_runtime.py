@@ -78,7 +78,17 @@ def test_openvino_int8_calibrates_and_caches(model, tmp_path):
     ref = TorchRunner(model, "fp32")(x)
     out = OpenVinoRunner(model, "int8", threads=1, cache_dir=tmp_path, calibration=lambda shape: batches,
                          calibration_tag="4img")(x)
-    # 8-bit weights and activations of an untrained net: boxes within 10 % of the largest coordinate
-    assert out.shape == ref.shape and _rel(out[:, :4], ref[:, :4]) < 0.1
+    # 8-bit weights and activations of an untrained net, the head's decoding in float: boxes within 1e-4 of
+    # the largest coordinate (3e-8 here; with the box arithmetic in 8 bits as well, 2e-3)
+    assert out.shape == ref.shape and _rel(out[:, :4], ref[:, :4]) < 1e-4
+    # no 8-bit quantiser feeds the head's own ops (anchor points plus distances): only its convolutions
+    import openvino as ov
+
+    (xml,) = tmp_path.glob("*int8*.xml")
+    head = len(model.net.model) - 1
+    fed = {t.get_node().get_friendly_name() for op in ov.Core().read_model(str(xml)).get_ordered_ops()
+           if op.get_type_name() == "FakeQuantize" for t in op.output(0).get_target_inputs()}
+    assert any(f".model.{head}.cv" in name for name in fed)
+    assert not [name for name in fed if f".model.{head}/" in name or f".model.{head}.dfl" in name]
     cached = OpenVinoRunner(model, "int8", cache_dir=tmp_path, calibration_tag="4img")(x)  # no calibration needed now
     np.testing.assert_array_equal(cached.numpy(), out.numpy())
