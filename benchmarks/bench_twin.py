@@ -67,6 +67,7 @@ def _trained_detectors(args, profile, data, ds, ids):
 
     from roadside.detect2d.predict import Detector, letterbox
     from roadside.detect3d.predict import PillarsDetector
+    from roadside.detect3d.runtime import resolve_precision
     from roadside.realtime import camera_detector, lidar_detector
 
     infer2 = profile.detect2d.infer
@@ -121,7 +122,7 @@ def _trained_detectors(args, profile, data, ds, ids):
                "peak_gflops": peak_gflops(threads), "weights": {"detect2d": str(weights), "detect3d": str(model_path)}}
     detectors = (f"trained: {profile.detect2d.model} ({infer2.backend} {infer2.precision}, imgsz {infer2.imgsz}, "
                  f"conf {infer2.conf}, 4 cameras batched) + PointPillars {model_path.parent.name} ({infer3.backend} "
-                 f"{infer3.resolved_precision}, score {infer3.score_threshold}); threads per detector {threads}"
+                 f"{resolve_precision(infer3)}, score {infer3.score_threshold}); threads per detector {threads}"
                  + ("; each detector in its own process, one core each" if args.processes else ""))
     return detect_2d, detect_3d, detectors, compute, workers
 

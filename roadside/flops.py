@@ -5,7 +5,11 @@
   ops are not: for convolutional detectors they are a few per cent of the work);
 * :func:`peak_gflops` times a square bfloat16 (or float32) matmul on ``threads`` torch threads: the
   ceiling a convolution network can approach on this CPU (AMX tiles for bf16 here);
-* :func:`roofline` puts the two and a measured time together (achieved GFLOP/s, fraction of peak).
+* :func:`roofline` puts the two and a measured time together (achieved GFLOP/s, fraction of peak);
+* :func:`cpu_has_native_bf16` says whether this CPU multiplies bfloat16 in hardware (AMX tiles or
+  AVX512-BF16): the ``auto`` precisions of both detectors choose bf16 only there. Elsewhere oneDNN
+  emulates it: on an AVX-512 Xeon without either (Ice Lake class), a 64-channel 3x3 convolution ran at
+  29 GFLOP/s in bf16 against 71 in fp32 on one thread, so bf16 costs 2.5x there instead of saving 2x.
 
 torch is imported inside the functions (deferred: this unit sits in the core layer, whose other modules
 do not need torch).
@@ -38,16 +42,21 @@ def count_flops(fn: Callable, *args, **kwargs) -> tuple[float, dict[str, float]]
     return counter.get_total_flops() / 1e9, per_module
 
 
-def peak_gflops(threads: int = 1, dtype: str = "bf16", n: int = 2048, repeats: int = 10) -> dict:
+def peak_gflops(threads: int = 1, dtype: str = "auto", n: int = 2048, repeats: int = 10) -> dict:
     """Measured GFLOP/s of an ``n x n`` matmul on ``threads`` torch threads (restored after).
 
-    Returns ``best`` (fastest of ``repeats`` calls: the machine's ceiling when nothing else runs) and
-    ``median`` (what a shared machine gives now), both GFLOP/s, with ``threads``, ``dtype`` and ``n``.
+    ``dtype`` ``bf16``, ``fp32`` or ``auto``: bf16 where the CPU has it in hardware
+    (:func:`cpu_has_native_bf16`), else fp32, the faster of the two there and so the ceiling to measure
+    against. Returns ``best`` (fastest of ``repeats`` calls: the machine's ceiling when nothing else runs)
+    and ``median`` (what a shared machine gives now), both GFLOP/s, with ``threads``, ``dtype`` (resolved)
+    and ``n``.
     """
     import torch  # deferred: see the module docstring
 
-    if dtype not in ("bf16", "fp32"):
-        raise ValueError(f"peak_gflops: dtype must be bf16 or fp32, got {dtype!r}")
+    if dtype not in ("bf16", "fp32", "auto"):
+        raise ValueError(f"peak_gflops: dtype must be bf16, fp32 or auto, got {dtype!r}")
+    if dtype == "auto":
+        dtype = "bf16" if cpu_has_native_bf16() else "fp32"
     torch_dtype = torch.bfloat16 if dtype == "bf16" else torch.float32
     before = torch.get_num_threads()
     torch.set_num_threads(threads)
@@ -79,3 +88,15 @@ def roofline(gflop_per_call: float, ms_per_call: float, peak: float) -> dict:
     achieved = gflop_per_call / (ms_per_call / 1e3) if ms_per_call > 0 else float("nan")
     return {"gflop_per_call": round(gflop_per_call, 3), "achieved_gflops": round(achieved, 1),
             "fraction_of_peak": round(achieved / peak, 3) if peak > 0 else float("nan")}
+
+
+def cpu_has_native_bf16() -> bool:
+    """Whether this CPU runs bfloat16 matmuls and convolutions in hardware: AMX tiles or AVX512-BF16.
+
+    >>> isinstance(cpu_has_native_bf16(), bool)
+    True
+    """
+    import torch  # deferred (module docstring)
+
+    probes = [getattr(torch.cpu, name, None) for name in ("_is_amx_tile_supported", "_is_avx512_bf16_supported")]
+    return any(bool(probe()) for probe in probes if probe is not None)

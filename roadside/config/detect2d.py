@@ -62,7 +62,7 @@ class Train2DConfig:
             ``torch.autocast(bfloat16)``, on the CPU with the network in channels-last layout (weights,
             gradients and optimiser stay FP32; ultralytics itself allows BF16 on CUDA only, see
             :mod:`roadside.detect2d.train`); ``auto``: on a GPU ultralytics' FP16 AMP (YOLOv5's
-            default), on a CPU bf16 where it has AMX tiles, else fp32.
+            default), on a CPU bf16 where it has it in hardware (AMX tiles or AVX512-BF16), else fp32.
         frame_step: train on every ``frame_step``-th frame of the train split (all cameras of it):
             the frames are one simulated second apart, so neighbours look alike and a step of 2
             halves an epoch while keeping every scenario, vehicle mix and camera.
@@ -148,8 +148,9 @@ class Infer2DConfig:
         backend: ``torch`` (PyTorch eager), ``onnx`` (ONNX Runtime on the CPU, model exported once) or
             ``openvino`` (OpenVINO on the CPU, converted once per input shape; ``roadside.detect2d.runtime``).
         precision: ``fp32``, ``bf16`` (CPU autocast with channels-last; fast on AMX CPUs) or ``auto``
-            (bf16 where the CPU has AMX tiles, else fp32); ``int8`` (``openvino`` only): NNCF post-training
-            quantisation calibrated on the images of ``calibration_frames`` training frames. ONNX Runtime runs fp32.
+            (bf16 where the CPU has it in hardware: AMX tiles or AVX512-BF16; else fp32); ``int8``
+            (``openvino`` only): NNCF post-training quantisation calibrated on the images of
+            ``calibration_frames`` training frames. ONNX Runtime runs fp32.
         threads: intra-op CPU threads (0: leave the library's default).
         calibration_frames: INT8 only: frames (of all cameras) spread over the train split that NNCF
             calibrates the quantisation on (75 frames x 4 cameras = 300 images).

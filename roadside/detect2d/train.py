@@ -61,7 +61,7 @@ from roadside.config.detect2d import Detect2DConfig
 from roadside.detect2d import offline
 from roadside.detect2d.dataset import YoloView, build_yolo_view
 from roadside.detect2d.model import save_weights
-from roadside.detect2d.runtime import cpu_has_amx
+from roadside.flops import cpu_has_native_bf16
 from roadside.paths import BUILD_DIR
 
 CURVE_COLUMNS = ("epoch", "epoch_s", "train_box_loss", "train_cls_loss", "train_dfl_loss", "precision", "recall",
@@ -143,7 +143,7 @@ def resolve_train_precision(precision: str, device: str) -> str:
     if precision != "auto":
         return precision
     if on_cpu(device):
-        return "bf16" if cpu_has_amx() else "fp32"
+        return "bf16" if cpu_has_native_bf16() else "fp32"
     return "fp16"
 
 

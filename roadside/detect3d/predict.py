@@ -23,7 +23,7 @@ from roadside.detect3d.pointpillars.anchors import AnchorSet, anchor_grid
 from roadside.detect3d.pointpillars.coder import apply_direction, decode_boxes
 from roadside.detect3d.pointpillars.model import PointPillars, prepare_for_inference
 from roadside.detect3d.pointpillars.ops import Pillars, build_pillars, nms_bev, scatter_to_bev
-from roadside.detect3d.runtime import BevNetwork, OpenVinoBev
+from roadside.detect3d.runtime import BevNetwork, OpenVinoBev, resolve_precision
 from roadside.detect3d.train import load_torch
 from roadside.detections.boxes3d import Detections3D, write_predictions
 from roadside.digest import file_sha256
@@ -50,7 +50,8 @@ class PillarsDetector:
                  cache_dir: str | Path | None = None):
         self.device = torch.device(device)
         self.variant, self.anchors, self.infer = variant, anchors, infer
-        self.precision = infer.resolved_precision
+        # auto: bf16 where this CPU has it in hardware (emulated, it is slower than fp32); a GPU as configured
+        self.precision = resolve_precision(infer) if self.device.type == "cpu" else infer.resolved_precision
         self.bev: OpenVinoBev | None = None
         if infer.backend == "openvino":
             if self.device.type != "cpu":

@@ -31,9 +31,29 @@ import torch
 from torch import nn
 
 from roadside.atomic import write_with
+from roadside.config.detect3d import Infer3DConfig
+from roadside.flops import cpu_has_native_bf16
 
 #: Backends of :class:`~roadside.config.detect3d.Infer3DConfig` and the precisions each runs.
 PRECISIONS = {"torch": ("fp32", "bf16"), "openvino": ("fp32", "bf16", "int8")}
+
+
+def resolve_precision(infer: Infer3DConfig, native_bf16: bool | None = None) -> str:
+    """``fp32``, ``bf16`` or ``int8``: the precision a :class:`~roadside.config.detect3d.Infer3DConfig` runs at on
+    this CPU. ``precision: auto`` with ``bf16`` means bf16 where the CPU has it in hardware
+    (``native_bf16``, default :func:`roadside.flops.cpu_has_native_bf16`), fp32 elsewhere (emulated bf16 is
+    slower than fp32 there); a precision named in the profile is kept as it is.
+
+    >>> resolve_precision(Infer3DConfig(), native_bf16=True), resolve_precision(Infer3DConfig(), native_bf16=False)
+    ('bf16', 'fp32')
+    >>> resolve_precision(Infer3DConfig(precision="bf16"), native_bf16=False)
+    'bf16'
+    """
+    precision = infer.resolved_precision
+    if infer.precision == "auto" and precision == "bf16":
+        native = cpu_has_native_bf16() if native_bf16 is None else native_bf16
+        return "bf16" if native else "fp32"
+    return precision
 
 
 class BevNetwork(nn.Module):

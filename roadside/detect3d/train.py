@@ -35,6 +35,7 @@ import json
 import math
 import pickle
 import time
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -60,6 +61,7 @@ from roadside.detect3d.pointpillars.data import (
 from roadside.detect3d.pointpillars.loss import pointpillars_loss
 from roadside.detect3d.pointpillars.model import PointPillars
 from roadside.detect3d.speed import torch_threads
+from roadside.flops import cpu_has_native_bf16
 from roadside.kitti.dataset import KittiDataset
 from roadside.paths import BUILD_DIR
 
@@ -169,6 +171,25 @@ def run_key(profile: Profile, variant_name: str, data_root: str | Path) -> dict:
     return {"variant_name": variant_name, "variant": variant_key(cfg.variant(variant_name)),
             "train": _budget_dict(cfg.train), "steps": cfg.train.steps_for(variant_name),
             "data": data_fingerprint(data_root)}
+
+
+def emulated_bf16_message(bf16: bool, device: torch.device, native_bf16: bool | None = None) -> str | None:
+    """The one-line warning for a bf16 budget on a CPU without bf16 in hardware (None where there is nothing
+    to say). The budget keeps its bf16 (the profile decides the run, not the machine), but oneDNN emulates
+    it there, 2.5x slower than fp32 (:mod:`roadside.flops`); a profile with ``detect3d.train.bf16: false``
+    is the faster run on such a CPU, and a different one.
+
+    >>> emulated_bf16_message(True, torch.device("cpu"), native_bf16=True) is None
+    True
+    >>> emulated_bf16_message(True, torch.device("cpu"), native_bf16=False)[:51]
+    'detect3d.train.bf16 is on, but this CPU has no bf16'
+    """
+    if not bf16 or device.type != "cpu":
+        return None
+    if cpu_has_native_bf16() if native_bf16 is None else native_bf16:
+        return None
+    return ("detect3d.train.bf16 is on, but this CPU has no bf16 in hardware (no AMX, no AVX512-BF16): the steps run "
+            "emulated, slower than fp32; detect3d.train.bf16: false in a profile trains faster here (another run)")
 
 
 def _budget_dict(budget) -> dict:
@@ -332,8 +353,12 @@ def _train(profile: Profile, variant_name: str, data_root: str | Path, run_dir: 
         scheduler.load_state_dict(ckpt["scheduler"])
     write_text_atomic(run_dir / "run.json", json.dumps(
         {**signature, "profile": profile.name, "data_root": str(data_root), "data": data_fingerprint(data_root),
-         "train_frames": nf, "steps_per_epoch": steps_per_epoch, "plan": plan, "device": str(dev)}, indent=1) + "\n")
+         "train_frames": nf, "steps_per_epoch": steps_per_epoch, "plan": plan, "device": str(dev),
+         "cpu_native_bf16": cpu_has_native_bf16()}, indent=1) + "\n")
 
+    message = emulated_bf16_message(budget.bf16, dev)
+    if message:
+        warnings.warn(message, RuntimeWarning, stacklevel=2)
     steps_done = sum(int(h["steps"]) for h in history)
     last_epoch = n_epochs if stop_after_epochs is None else min(n_epochs, stop_after_epochs)
     for epoch in range(start_epoch, last_epoch):

@@ -168,9 +168,9 @@ def test_precision_resolution_and_amp_argument(tiny_dataset, tmp_path, monkeypat
     from roadside.detect2d.dataset import build_yolo_view
     from roadside.detect2d.train import resolve_train_precision
 
-    monkeypatch.setattr(train_module, "cpu_has_amx", lambda: True)
+    monkeypatch.setattr(train_module, "cpu_has_native_bf16", lambda: True)
     assert resolve_train_precision("auto", "cpu") == "bf16"
-    monkeypatch.setattr(train_module, "cpu_has_amx", lambda: False)
+    monkeypatch.setattr(train_module, "cpu_has_native_bf16", lambda: False)
     assert resolve_train_precision("auto", "cpu") == "fp32" and resolve_train_precision("bf16", "cpu") == "bf16"
     view = build_yolo_view(tiny_dataset, TINY, tmp_path / "v")
     for precision, amp in (("fp32", False), ("bf16", "bf16")):

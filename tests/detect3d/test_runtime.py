@@ -95,3 +95,13 @@ def test_config_rejects_int8_on_torch():
         Infer3DConfig(backend="torch", precision="int8")
     assert Infer3DConfig(bf16=False).resolved_precision == "fp32"
     assert Infer3DConfig(precision="int8", backend="openvino").resolved_precision == "int8"
+
+
+def test_auto_precision_is_bf16_only_where_the_cpu_has_it():
+    from roadside.detect3d.runtime import resolve_precision
+
+    assert resolve_precision(Infer3DConfig(), native_bf16=True) == "bf16"
+    assert resolve_precision(Infer3DConfig(), native_bf16=False) == "fp32"  # emulated bf16 is slower than fp32
+    assert resolve_precision(Infer3DConfig(bf16=False), native_bf16=True) == "fp32"
+    assert resolve_precision(Infer3DConfig(precision="bf16"), native_bf16=False) == "bf16"  # named: kept
+    assert resolve_precision(Infer3DConfig(precision="int8", backend="openvino"), native_bf16=False) == "int8"

@@ -220,3 +220,24 @@ def test_ensure_trained_returns_a_finished_run_at_once_and_keys_folders_by_confi
         profile, "paper", synthetic_kitti)
     with pytest.raises(FileNotFoundError, match="no dataset manifest"):
         default_run_dir(profile, "roadside360", tmp_path)
+
+
+def test_a_bf16_budget_on_a_cpu_without_bf16_warns_once_and_records_the_cpu(synthetic_kitti, tmp_path, monkeypatch):
+    import dataclasses
+    import json
+    import warnings
+
+    from roadside.detect3d import train as train_module
+
+    base = small_profile(epochs=1, batch_size=4)
+    profile = dataclasses.replace(base, detect3d=dataclasses.replace(
+        base.detect3d, train=dataclasses.replace(base.detect3d.train, bf16=True)))
+    monkeypatch.setattr(train_module, "cpu_has_native_bf16", lambda: False)
+    with pytest.warns(RuntimeWarning, match="no bf16 in hardware") as caught:
+        train(profile, "roadside360", synthetic_kitti, tmp_path / "emulated", progress=False)
+    assert len([w for w in caught if issubclass(w.category, RuntimeWarning)]) == 1
+    assert json.loads((tmp_path / "emulated/run.json").read_text())["cpu_native_bf16"] is False
+    monkeypatch.setattr(train_module, "cpu_has_native_bf16", lambda: True)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)  # nothing to say where bf16 is native
+        train(profile, "roadside360", synthetic_kitti, tmp_path / "native", progress=False)
