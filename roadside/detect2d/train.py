@@ -99,9 +99,15 @@ class TrainResult:
 
 def run_settings(cfg: Detect2DConfig) -> dict:
     """The configuration part of :func:`run_signature`: model, classes, cameras and the training settings
-    except where they run (device, loader workers, CPU threads). Two configurations with equal settings
-    train the same run on the same dataset, which can be told without building its view."""
+    except where they run (device, loader workers, CPU threads), with ``precision: auto`` resolved where it
+    is not bf16 (:func:`resolve_train_precision`: the arithmetic decides the weights). Two configurations
+    with equal settings train the same run on the same dataset, which can be told without building its view."""
     train = to_dict(cfg.train)
+    resolved = resolve_train_precision(cfg.train.precision, cfg.train.device)
+    if cfg.train.precision == "auto" and resolved != "bf16":
+        # auto trains another run where the machine has no bf16 (fp32 on a CPU without it, fp16 AMP on a GPU):
+        # it gets a key of its own; where auto is bf16 the key stays what it was before this entry
+        train["resolved_precision"] = resolved
     for key in ("device", "workers", "threads"):
         train.pop(key)
     return {"model": cfg.model, "names": list(cfg.class_names), "cameras": list(cfg.cameras), "train": train}

@@ -131,12 +131,13 @@ def test_signature_changes_with_the_data_but_not_the_device(tmp_path):
     from roadside.detect2d.train import run_signature
 
     data = write_tiny_dataset(tmp_path / "ds", {"train": 2, "val": 1})
-    before = run_signature(TINY, build_yolo_view(data, TINY, tmp_path / "v"))
-    on_gpu = dataclasses.replace(TINY, train=dataclasses.replace(TINY.train, device="0", workers=8))
+    cfg = dataclasses.replace(TINY, train=dataclasses.replace(TINY.train, precision="fp32", device="cpu"))
+    before = run_signature(cfg, build_yolo_view(data, cfg, tmp_path / "v"))
+    on_gpu = dataclasses.replace(cfg, train=dataclasses.replace(cfg.train, device="0", workers=8))
     assert run_signature(on_gpu, build_yolo_view(data, on_gpu, tmp_path / "v")) == before
     label = data / "training" / "label_0" / "000000.txt"
     label.write_text(label.read_text().splitlines()[0] + "\n")
-    assert run_signature(TINY, build_yolo_view(data, TINY, tmp_path / "v")) != before
+    assert run_signature(cfg, build_yolo_view(data, cfg, tmp_path / "v")) != before
 
 
 def test_refuses_to_overwrite_a_folder_that_is_not_a_run(tiny_dataset, tmp_path):
@@ -186,8 +187,11 @@ def test_run_folder_is_keyed_by_configuration_and_data(tmp_path):
     view = build_yolo_view(data, TINY, tmp_path / "v")
     base = default_run_dir(TINY, view)
     assert base.name.startswith("yolov5n-") and base == default_run_dir(TINY, view)
-    on_gpu = dataclasses.replace(TINY, train=dataclasses.replace(TINY.train, device="0", workers=8))
-    assert default_run_dir(on_gpu, view) == base  # where it runs does not change what is trained
+    named = dataclasses.replace(TINY, train=dataclasses.replace(TINY.train, precision="fp32", device="cpu"))
+    on_gpu = dataclasses.replace(named, train=dataclasses.replace(named.train, device="0", workers=8))
+    assert default_run_dir(on_gpu, view) == default_run_dir(named, view)  # where it runs does not change the run
+    auto_on_gpu = dataclasses.replace(TINY, train=dataclasses.replace(TINY.train, precision="auto", device="0"))
+    assert default_run_dir(auto_on_gpu, view) != base  # ... unless auto trains another arithmetic there (fp16 AMP)
     longer = dataclasses.replace(TINY, train=dataclasses.replace(TINY.train, epochs=3))
     assert default_run_dir(longer, view) != base
     other_data = write_tiny_dataset(tmp_path / "ds2", {"train": 2, "val": 1}, seed=1)
@@ -220,3 +224,18 @@ def test_bf16_training_on_the_cpu_runs_bf16_channels_last_on_all_threads(tiny_da
     from ultralytics.utils.torch_utils import autocast
 
     assert trainer_module.autocast is autocast  # the CPU BF16 route is undone after training
+
+
+def test_auto_precision_keys_a_run_of_its_own_where_it_is_not_bf16(monkeypatch):
+    from roadside.detect2d import train as train_module
+    from roadside.detect2d.train import run_settings
+
+    cfg = dataclasses.replace(TINY, train=dataclasses.replace(TINY.train, precision="auto", device="cpu"))
+    monkeypatch.setattr(train_module, "cpu_has_native_bf16", lambda: True)
+    native = run_settings(cfg)
+    assert "resolved_precision" not in native["train"]  # an AMX machine's keys stay as they were
+    monkeypatch.setattr(train_module, "cpu_has_native_bf16", lambda: False)
+    emulated = run_settings(cfg)
+    assert emulated["train"]["resolved_precision"] == "fp32" and emulated != native
+    named = dataclasses.replace(cfg, train=dataclasses.replace(cfg.train, precision="bf16"))
+    assert "resolved_precision" not in run_settings(named)["train"]  # a named precision is its own key already
