@@ -10,7 +10,8 @@ reference) and writes ``tables/backends_3d`` and ``tables/backends_2d`` (CSV + M
 ``--results`` (``roadside.paths.results_paths``) and ``metrics/backends.json``. The PyTorch rows are the baseline, timed in
 the same run. Converted models and prediction files are cached under ``--cache`` (default
 ``build/realtime``). The last line printed is a JSON object with every row and the machine's
-``peak_gflops`` (bf16 matmul, ``--threads`` threads) and ``load_avg_1min`` before and after.
+``peak_gflops`` (a matmul in bf16 where the CPU has it in hardware, else fp32: ``roadside.flops``; ``--threads``
+threads) and ``load_avg_1min`` before and after.
 """
 
 from __future__ import annotations
