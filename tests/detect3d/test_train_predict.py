@@ -92,7 +92,10 @@ def test_tiny_overfit_detects_the_boxes(tmp_path):
     files = predict_split(det, root, "train", tmp_path / "pred", progress=False)
     back = read_labels(files[0], with_score=True)
     assert len(back) == len(found)
-    np.testing.assert_allclose(back.lidar_boxes(ds.calib("000000").Tr_velo_to_cam)[:, :3], found.boxes[:, :3], atol=0.006)
+    # the label file keeps centimetres in the camera frame (+-0.005 m a coordinate); rotated back into the
+    # LiDAR frame a coordinate sums three of those, weighted by a unit row: at most 0.005 * sqrt(3) = 0.0087 m
+    # (0.0069 m seen on a CPU without AMX: its outputs fall elsewhere between the centimetres)
+    np.testing.assert_allclose(back.lidar_boxes(ds.calib("000000").Tr_velo_to_cam)[:, :3], found.boxes[:, :3], atol=0.009)
 
 
 @pytest.mark.slow
