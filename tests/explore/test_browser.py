@@ -89,5 +89,9 @@ def test_live_page_receives_ten_updates_a_second(browser, explorer, states):
     per_second = np.histogram(window, bins=np.arange(window[0], window[0] + 5.0 + 1e-9, 1.0))[0]
     # at least 10 updates/s over the 5 s; on a loaded machine one second may bunch into the next, never stall
     assert len(per_second) == 5 and per_second.sum() >= 50 and per_second.min() >= 5, per_second
-    assert drawn > 0.8 * len(arrivals)
+    # the page draws the latest state once per animation frame (startLive: updates arriving together are one
+    # draw, by design); so count the bursts of arrivals (gaps over 20 ms, a frame at 50 Hz), not the arrivals
+    # (a loaded CI machine delivered 68 updates in bursts of two or three, and the page drew 47)
+    bursts = 1 + int(np.count_nonzero(np.diff(arrivals) > 0.02))
+    assert drawn > 0.8 * bursts, (drawn, bursts, len(arrivals))
     assert np.median(lags) < 0.5 and stats["error"] is None
