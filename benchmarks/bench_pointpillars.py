@@ -227,7 +227,9 @@ def main() -> None:
             det = _detector(args, dataclasses.replace(infer, backend="openvino", precision=precision,
                                                       threads=args.threads), calibration)
         else:
-            det = _detector(args, dataclasses.replace(infer, bf16=mode == "bf16", channels_last=mode == "bf16"))
+            # the mode named, not auto's choice for this CPU (auto is fp32 where bf16 is not in hardware)
+            det = _detector(args, dataclasses.replace(infer, bf16=mode == "bf16", channels_last=mode == "bf16",
+                                                      precision="bf16" if mode == "bf16" else "fp32"))
         results[mode] = _time_mode(det, sweeps, args.warmup)
         results[mode].update(roofline(gflop, results[mode]["stages_ms"]["network"], peak["best"]))
         print(mode, json.dumps(results[mode]), flush=True)
