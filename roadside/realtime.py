@@ -161,7 +161,8 @@ def compare_backends_2d(profile: Profile, weights: str | Path, data_root: str | 
             outputs = [det.runner(letterbox(fr, infer.imgsz, det.model.stride)[0]).float().clone()
                        for fr in frames[:diff_frames]]
             times = _call_ms(det, frames)
-            key = fingerprint({"weights": weights_digest(weights), "infer": infer, "data": data_fingerprint(data_root)})
+            key = fingerprint({"weights": weights_digest(weights), "infer": infer.cache_key(),
+                               "data": data_fingerprint(data_root)})  # cache_key: with the INT8 recipe
             pred = cache_dir / "pred2d" / f"{split}-{key}"
             predict_dataset(det, data_root, split, pred, cameras=cfg.cameras, resume=True, progress=progress)
         ev = evaluate_cameras(data_root, pred, split, cfg.cameras, profile.evaluate)

@@ -133,6 +133,12 @@ class Train2DConfig:
                f"must be -1 (off) or >= 1, got {self.save_period}")
 
 
+#: The version of the camera detector's INT8 recipe (``roadside.detect2d.runtime``), part of an INT8 model's cache
+#: name and of its predictions' keys, so nothing cached under an older recipe is reused. 1: NNCF's default, every
+#: op quantised (COCO AP50 -6.6 on the cpu test split); 2: the head's decoding in float, the MIXED preset.
+INT8_RECIPE = 2
+
+
 @dataclass(frozen=True)
 class Infer2DConfig:
     """How the detector runs on new images (prediction files, benchmark, the online loop).
@@ -171,14 +177,19 @@ class Infer2DConfig:
 
     def cache_key(self) -> dict:
         """The settings as plain data for prediction-cache keys: ``calibration_frames`` (added with the INT8
-        backend) enters only for INT8, so caches keyed before it existed stay valid.
+        backend) and the INT8 recipe's version (:data:`INT8_RECIPE`) enter only for INT8, so caches keyed
+        before they existed stay valid.
 
         >>> "calibration_frames" in Infer2DConfig().cache_key()
         False
+        >>> Infer2DConfig(backend="openvino", precision="int8").cache_key()["int8_recipe"] == INT8_RECIPE
+        True
         """
         d = to_dict(self)
         if self.precision != "int8":
             d.pop("calibration_frames")
+        else:
+            d["int8_recipe"] = INT8_RECIPE
         return d
 
     def __post_init__(self) -> None:

@@ -30,7 +30,7 @@ import numpy as np
 import torch
 
 from roadside.atomic import write_with
-from roadside.config.detect2d import Infer2DConfig
+from roadside.config.detect2d import INT8_RECIPE, Infer2DConfig
 from roadside.detect2d.model import LoadedModel
 from roadside.flops import cpu_has_native_bf16
 
@@ -171,12 +171,6 @@ class OnnxRunner:
         return torch.from_numpy(out)
 
 
-#: The INT8 recipe's version, part of an INT8 model's cache name: a cached model of an older recipe is never reused.
-#: 1: NNCF's default, every op quantised (COCO AP50 -6.6 on the cpu test split); 2: the head's decoding in float,
-#: the MIXED preset (symmetric weights, asymmetric activations).
-INT8_RECIPE = 2
-
-
 def head_decode_patterns(net: torch.nn.Module) -> list[str]:
     """NNCF ignored-scope patterns for the detection head's own decoding: the DFL and the ops of the head
     module itself (anchor points plus distances, the concats), but not its convolutions.
@@ -240,7 +234,7 @@ class OpenVinoRunner:
 
     def _path(self, shape: tuple[int, ...]) -> Path:
         tag = "x".join(map(str, shape))
-        kind = f"int8{INT8_RECIPE}-{self.calibration_tag}" if self.precision == "int8" else "float"
+        kind = f"int8r{INT8_RECIPE}-{self.calibration_tag}" if self.precision == "int8" else "float"
         return self.folder / f"{self.digest}-{tag}-{kind}.xml"
 
     def _convert(self, shape: tuple[int, ...], path: Path) -> None:

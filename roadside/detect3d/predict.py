@@ -242,6 +242,8 @@ def pillars_prediction_dir(model_path: str | Path, infer, split: str, data_root:
     (``data_root``'s manifest: a model predicts more than the dataset it was trained on)."""
     model_path = Path(model_path)
     parts = {"model": file_digest(model_path), "infer": infer.cache_key()}
+    if infer.precision == "auto" and infer.resolved_precision != resolve_precision(infer):
+        parts["resolved_precision"] = resolve_precision(infer)  # fp32 on a CPU without bf16: its own key
     if data_root is not None:
         parts["data"] = data_fingerprint(data_root)
     key = fingerprint(parts)

@@ -148,3 +148,25 @@ def test_prediction_folder_follows_weights_and_settings(tmp_path):
         (tmp_path / name / "manifest.json").write_text(name)
     on1 = prediction_dir(tmp_path, w, Infer2DConfig(), "test", data_root=tmp_path / "d1")
     assert on1 != b and on1 != prediction_dir(tmp_path, w, Infer2DConfig(), "test", data_root=tmp_path / "d2")
+
+
+def test_prediction_folder_follows_the_arithmetic_auto_runs_and_the_int8_recipe(tmp_path, monkeypatch):
+    import dataclasses
+
+    from roadside.config import detect2d as config2d
+    from roadside.detect2d import runtime
+
+    w = tmp_path / "a.pt"
+    w.write_bytes(b"one")
+    monkeypatch.setattr(runtime, "cpu_has_native_bf16", lambda: True)
+    native = prediction_dir(tmp_path, w, Infer2DConfig(), "test")
+    monkeypatch.setattr(runtime, "cpu_has_native_bf16", lambda: False)
+    assert prediction_dir(tmp_path, w, Infer2DConfig(), "test") != native  # auto is fp32 there: other predictions
+    named = Infer2DConfig(precision="fp32")
+    emulated = prediction_dir(tmp_path, w, named, "test")
+    monkeypatch.setattr(runtime, "cpu_has_native_bf16", lambda: True)
+    assert prediction_dir(tmp_path, w, named, "test") == emulated  # a named precision: one cache on any CPU
+    int8 = Infer2DConfig(backend="openvino", precision="int8")
+    now = prediction_dir(tmp_path, w, int8, "test")
+    monkeypatch.setattr(config2d, "INT8_RECIPE", config2d.INT8_RECIPE - 1)
+    assert prediction_dir(tmp_path, w, dataclasses.replace(int8), "test") != now  # an older recipe's are not reused

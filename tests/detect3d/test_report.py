@@ -202,3 +202,19 @@ def test_eq10_rows_busiest_frame_and_band_rows(kitti):
                                                            ("AP3D R40 IoU 0.7", "whole 100 m")}
     assert set(table[0]) == {"detector", "figure", "region", "0-30 m", "30-50 m", "50-100 m", "overall"}
     assert xy_range_of((-51.2, -51.2, -3.57, 51.2, 51.2, 1.03)) == (-51.2, -51.2, 51.2, 51.2)
+
+
+def test_prediction_folder_follows_the_arithmetic_auto_runs(tmp_path, monkeypatch):
+    from roadside.config.detect3d import Infer3DConfig
+    from roadside.detect3d import runtime
+
+    model = tmp_path / "model.pt"
+    model.write_bytes(b"weights")
+    monkeypatch.setattr(runtime, "cpu_has_native_bf16", lambda: True)
+    native = pillars_prediction_dir(model, Infer3DConfig(), "test")
+    monkeypatch.setattr(runtime, "cpu_has_native_bf16", lambda: False)
+    assert pillars_prediction_dir(model, Infer3DConfig(), "test") != native  # auto runs fp32 there
+    fp32 = Infer3DConfig(bf16=False)
+    emulated = pillars_prediction_dir(model, fp32, "test")
+    monkeypatch.setattr(runtime, "cpu_has_native_bf16", lambda: True)
+    assert pillars_prediction_dir(model, fp32, "test") == emulated  # fp32 is fp32 on any CPU: one cache
