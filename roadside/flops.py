@@ -8,8 +8,8 @@
 * :func:`roofline` puts the two and a measured time together (achieved GFLOP/s, fraction of peak);
 * :func:`cpu_has_native_bf16` says whether this CPU multiplies bfloat16 in hardware (AMX tiles or
   AVX512-BF16): the ``auto`` precisions of both detectors choose bf16 only there. Elsewhere oneDNN
-  emulates it: on an AVX-512 Xeon without either (Ice Lake class), a 64-channel 3x3 convolution ran at
-  29 GFLOP/s in bf16 against 71 in fp32 on one thread, so bf16 costs 2.5x there instead of saving 2x.
+  emulates it: on an AVX-512 Xeon (with VNNI) without either, a 64-channel 3x3 convolution ran at 29
+  GFLOP/s in bf16 against 71 in fp32 on one thread, and PointPillars' network 3.9x slower in bf16 than in fp32.
 
 torch is imported inside the functions (deferred: this unit sits in the core layer, whose other modules
 do not need torch).

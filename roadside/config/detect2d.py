@@ -135,7 +135,8 @@ class Train2DConfig:
 
 #: The version of the camera detector's INT8 recipe (``roadside.detect2d.runtime``), part of an INT8 model's cache
 #: name and of its predictions' keys, so nothing cached under an older recipe is reused. 1: NNCF's default, every
-#: op quantised (COCO AP50 -6.6 on the cpu test split); 2: the head's decoding in float, the MIXED preset.
+#: op quantised (COCO AP50 -6.6 on the cpu test split, -5.5 on the placement study's at 3.17 m); 2: the head's
+#: decoding in float, the MIXED preset (-0.03 on that study's detector; README: On a CPU without bf16 in hardware).
 INT8_RECIPE = 2
 
 
