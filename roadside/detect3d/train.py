@@ -356,11 +356,11 @@ def _train(profile: Profile, variant_name: str, data_root: str | Path, run_dir: 
          "train_frames": nf, "steps_per_epoch": steps_per_epoch, "plan": plan, "device": str(dev),
          "cpu_native_bf16": cpu_has_native_bf16()}, indent=1) + "\n")
 
-    message = emulated_bf16_message(budget.bf16, dev)
-    if message:
-        warnings.warn(message, RuntimeWarning, stacklevel=2)
     steps_done = sum(int(h["steps"]) for h in history)
     last_epoch = n_epochs if stop_after_epochs is None else min(n_epochs, stop_after_epochs)
+    message = emulated_bf16_message(budget.bf16, dev)
+    if message and start_epoch < last_epoch:  # only a run that trains now: a finished one has nothing to say
+        warnings.warn(message, RuntimeWarning, stacklevel=2)
     for epoch in range(start_epoch, last_epoch):
         batches = _epoch_batches(nf, budget.batch_size, budget.seed, epoch)[: total_steps - steps_done]
         row = train_epoch(model, optimizer, scheduler, _loader(frames, batches, budget), len(batches), dev, budget,

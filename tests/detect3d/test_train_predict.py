@@ -240,6 +240,9 @@ def test_a_bf16_budget_on_a_cpu_without_bf16_warns_once_and_records_the_cpu(synt
         train(profile, "roadside360", synthetic_kitti, tmp_path / "emulated", progress=False)
     assert len([w for w in caught if issubclass(w.category, RuntimeWarning)]) == 1
     assert json.loads((tmp_path / "emulated/run.json").read_text())["cpu_native_bf16"] is False
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)  # the finished run again: it trains nothing, says nothing
+        train(profile, "roadside360", synthetic_kitti, tmp_path / "emulated", progress=False)
     monkeypatch.setattr(train_module, "cpu_has_native_bf16", lambda: True)
     with warnings.catch_warnings():
         warnings.simplefilter("error", RuntimeWarning)  # nothing to say where bf16 is native
