@@ -19,8 +19,8 @@ with ``fps_best`` / ``stages_ms_best`` of its fastest sweep (on a shared machine
 jobs' load; ``load_avg_1min`` says how much there was), ``ms_p95``, and the network's
 ``gflop_per_call`` (PyTorch's FLOP counter on the float32 modules, one sweep), ``achieved_gflops`` and
 ``fraction_of_peak`` against ``peak_gflops`` (a matmul timed in the same run on ``--threads`` threads, in bf16
-where the CPU has it in hardware, else fp32; ``best`` is the machine's ceiling). When another job holds one of the two cores,
-``--threads 1`` is several times faster than 2: two OpenMP threads then wait on each other at every op.
+where the CPU has it in hardware, else fp32; ``best`` is the machine's ceiling). When another job holds one
+of the two cores, ``--threads 1`` is several times faster than 2: two OpenMP threads then wait on each other at every op.
 """
 
 from __future__ import annotations

@@ -63,8 +63,9 @@ def prediction_dir(run_dir: str | Path, weights: str | Path, infer: Infer2DConfi
     """``RUN/pred/<split>-<digest of the weights, the inference settings and the predicted dataset>``
     (``data_root``'s manifest: a detector predicts more than the dataset it was trained on)."""
     parts = {"weights": weights_digest(weights), "infer": infer.cache_key()}
-    if infer.precision == "auto" and resolve_precision("auto") != "bf16":  # fp32 on a CPU without bf16: its own key
-        parts["resolved_precision"] = resolve_precision("auto")
+    resolved = resolve_precision(infer.precision)
+    if infer.precision == "auto" and resolved != "bf16":  # fp32 on a CPU without bf16: its own key
+        parts["resolved_precision"] = resolved
     if data_root is not None:
         parts["data"] = data_fingerprint(data_root)
     key = fingerprint(parts)
