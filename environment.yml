@@ -15,6 +15,8 @@ dependencies:
       - tqdm==4.70.1
       - matplotlib==3.11.2
       - pillow==13.0.0
+      - isal==1.9.1
+      - opencv-python==5.1.0.95
       - imageio==2.38.2
       - trimesh==5.2.5
       - pyrender==0.1.45

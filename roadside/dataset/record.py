@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from roadside.atomic import write_text_atomic, write_with
+from roadside.atomic import write_text_atomic
 from roadside.config import Profile
 from roadside.config.conditions import CLEAR, Condition
 from roadside.groundtruth import (
@@ -21,6 +21,7 @@ from roadside.groundtruth import (
 from roadside.kitti.calib import Calib, calib_from_rig, format_calib, parse_calib
 from roadside.kitti.labels import format_labels
 from roadside.kitti.meta import FrameMeta
+from roadside.kitti.png import write_png
 from roadside.kitti.velodyne import write_points
 from roadside.sensors.conditions import apply_condition, condition_rng
 from roadside.sensors.suite import sensor_suite
@@ -85,12 +86,6 @@ def frame_complete(out_dir: Path, fid: str, num_cameras: int) -> bool:
     return all(p.is_file() for p in frame_paths(out_dir, fid, num_cameras).values())
 
 
-def _save_png(path: Path, rgb: np.ndarray) -> None:
-    from PIL import Image
-
-    write_with(path, lambda tmp: Image.fromarray(rgb).save(tmp, format="PNG", compress_level=1))
-
-
 def record_frame(out_dir: Path, fid: str, scenario_index: int, time_s: float, vehicles, frame, profile: Profile,
                  calib: Calib, calib_text: str, condition: Condition = CLEAR, sensed=None,
                  condition_info: dict | None = None) -> dict[str, float]:
@@ -131,7 +126,7 @@ def record_frame(out_dir: Path, fid: str, scenario_index: int, time_s: float, ve
     write_points(paths["velodyne"], out.points)
     write_text_atomic(paths["calib"], calib_text)
     for k in range(rig.num_cameras):
-        _save_png(paths[f"image_{k}"], out.rgb[k])
+        write_png(paths[f"image_{k}"], out.rgb[k])
         write_text_atomic(paths[f"label_{k}"], cam_text[k])
     write_text_atomic(paths["label_velo"], velo_text)
     write_text_atomic(paths["meta"], meta.to_json())  # last: the frame is complete

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from roadside.atomic import write_text_atomic, write_with
+from roadside.atomic import write_text_atomic
 from roadside.config import RigConfig
 from roadside.detections.frames import (
     CameraDetections,
@@ -41,6 +41,7 @@ from roadside.geometry import (
 from roadside.kitti.calib import Calib, calib_from_rig, format_calib
 from roadside.kitti.labels import KittiLabels, write_labels
 from roadside.kitti.meta import FrameMeta
+from roadside.kitti.png import write_png
 from roadside.kitti.velodyne import write_points
 from roadside.rig import world_to_lidar
 
@@ -199,8 +200,6 @@ def write_synthetic_dataset(root: str | Path, frames_per_scenario: int = 12, sce
                             rig: RigConfig = RigConfig(), vehicles: int = 18, dt_s: float = 1.0) -> Path:
     """Write a synthetic dataset in the simulator's layout (module docstring); the last scenario is ``test``,
     the one before ``val`` (with three or more scenarios), the rest ``train``. Returns ``root``."""
-    from PIL import Image
-
     root = Path(root)
     t = root / "training"
     k_cams = rig.num_cameras
@@ -246,7 +245,7 @@ def write_synthetic_dataset(root: str | Path, frames_per_scenario: int = 12, sce
                                                    bbox=bbox[sel], truncated=np.round(trunc[sel], 2), occluded=occ)
                 write_labels(t / f"label_{k}" / f"{fid}.txt", lab)
                 img = _image(bbox, sel, depth, colors[rows], cam.width_px, cam.height_px, horizon_v)
-                write_with(t / f"image_{k}" / f"{fid}.png", lambda tmp, img=img: Image.fromarray(img).save(tmp, format="PNG"))
+                write_png(t / f"image_{k}" / f"{fid}.png", img)
                 cam_ids.append(ids[rows][sel])
                 cam_rows.append(sel.astype(np.int64))
                 cam_vis.append(vis[sel])
