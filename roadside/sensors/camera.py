@@ -12,8 +12,9 @@ stage is single-threaded, and pyrender spends about a millisecond of Python per 
 * all vehicles of a frame (and their sun shadows) are **one** primitive uploaded per frame, with an
   index range per camera of the vehicles inside its frustum;
 * the four views are drawn into the tiles of one single-sample framebuffer (pyrender's offscreen
-  path always multisamples 4x) and read back once, as RGB bytes and 32-bit unsigned depth, the
-  formats llvmpipe reads back fastest.
+  path always multisamples 4x) and read back once, as RGBA bytes (split into colour and the instance
+  alpha by OpenCV) and 32-bit unsigned depth, straight into numpy arrays: the formats llvmpipe reads
+  back fastest.
 
 Pixel convention: KITTI/OpenCV put pixel centres at integer coordinates, OpenGL at half-integers;
 the principal point is shifted by half a pixel so a point projecting (Eq. 5) to ``(u, v)`` lands in
@@ -25,6 +26,7 @@ from __future__ import annotations
 import ctypes
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 from OpenGL import GL
 
@@ -200,16 +202,19 @@ class _TileRenderer(pyrender.Renderer):
         width, height = self._main_fb_dims
         y0, n = rows if rows is not None else (0, height)
         GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, self._main_fb)
-        depth = np.frombuffer(GL.glReadPixels(0, y0, width, n, GL.GL_DEPTH_COMPONENT, GL.GL_UNSIGNED_INT),
-                              dtype=np.uint32).reshape(n, width)
-        color = None
-        if not flags & pyrender.RenderFlags.DEPTH_ONLY:
-            # GL_RGB: llvmpipe packs RGBA -> RGB about 3x faster than numpy's [..., :3] copy
-            color = np.frombuffer(GL.glReadPixels(0, y0, width, n, GL.GL_RGB, GL.GL_UNSIGNED_BYTE),
-                                  dtype=np.uint8).reshape(n, width, 3)
+        depth = np.empty((n, width), dtype=np.uint32)  # read straight into numpy: no bytes object in between
+        GL.glReadPixels(0, y0, width, n, GL.GL_DEPTH_COMPONENT, GL.GL_UNSIGNED_INT, depth)
+        color = a = None
+        if not flags & pyrender.RenderFlags.DEPTH_ONLY or alpha:
+            # one RGBA read (llvmpipe's own layout, a copy), split by OpenCV: 2.5 ms for four views,
+            # against 6 ms for separate RGB and alpha reads (and 14 ms for numpy's [..., :3] copy)
+            rgba = np.empty((n, width, 4), dtype=np.uint8)
+            GL.glReadPixels(0, y0, width, n, GL.GL_RGBA, GL.GL_UNSIGNED_BYTE, rgba)
+            if not flags & pyrender.RenderFlags.DEPTH_ONLY:
+                color = cv2.cvtColor(rgba, cv2.COLOR_RGBA2RGB)
+            if alpha:
+                a = np.ascontiguousarray(rgba[..., 3])
         if alpha:
-            a = np.frombuffer(GL.glReadPixels(0, y0, width, n, GL.GL_ALPHA, GL.GL_UNSIGNED_BYTE),
-                              dtype=np.uint8).reshape(n, width)
             return color, depth, a
         return color, depth
 
@@ -484,7 +489,7 @@ class CameraRenderer:
         ``depth`` ``(H, W)`` float32 metres along the optical axis, 0 where the ray sees sky."""
         flags = self._flags | (pyrender.RenderFlags.DEPTH_ONLY if depth_only else 0)
         color, zbuf = self._draw([k], flags, rows=(k * self.height, self.height))
-        return (None if color is None else color.copy()), self._linear_depth(zbuf)
+        return color, self._linear_depth(zbuf)
 
     def render(self, vehicles: VehicleStates | PosedVehicles, boxes: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """All cameras for one frame (drawn together, read back once).
@@ -508,7 +513,7 @@ class CameraRenderer:
         out = self._draw(list(range(K)), self._flags, alpha=instances)
         color, zbuf = out[0], out[1]
         depth = self._linear_depth(zbuf).reshape(K, H, W)
-        rgb = color.reshape(K, H, W, 3).copy()  # writable, owns its memory
+        rgb = color.reshape(K, H, W, 3)  # writable, owns its memory
         mask = None
         if instances:
             alpha = out[2].reshape(K, H, W)
