@@ -23,6 +23,7 @@ from roadside.geometry import (
     boxes_to_image_2d,
     lidar_to_reference,
     observation_angle,
+    reference_to_image,
     rotation_z,
     transform_boxes,
     transform_points,
@@ -58,10 +59,47 @@ def sample_pixels(points_lidar: np.ndarray, facing: np.ndarray, calib: Calib, k:
     """Where surface samples fall in image K: ``row``, ``col`` ``(P,)`` int pixel indices and ``inside``
     ``(P,)`` bool, the sample faces the camera (``facing``), lies in front of it and projects into the
     ``width`` x ``height`` image. ``points_lidar`` ``(P, 3)`` lidar frame, metres."""
-    uv, z = calib.lidar_to_image(points_lidar, k)
+    return _reference_pixels(_lidar_to_rectified(points_lidar, calib), facing, calib.P[k], width, height)
+
+
+def _lidar_to_rectified(points_lidar: np.ndarray, calib: Calib) -> np.ndarray:
+    """``(P, 3)`` lidar points -> the rectified reference frame, the first half of ``Calib.lidar_to_image``
+    (the same operations, so the same bits), shared by every camera."""
+    return lidar_to_reference(points_lidar, calib.Tr_velo_to_cam) @ np.asarray(calib.R0_rect, dtype=np.float64).T
+
+
+def _reference_pixels(points_rect: np.ndarray, facing: np.ndarray, projection: np.ndarray, width: int,
+                      height: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    uv, z = reference_to_image(points_rect, projection)
     col, row = np.floor(uv[:, 0]).astype(np.int64), np.floor(uv[:, 1]).astype(np.int64)
     inside = facing & (z > 0.1) & (col >= 0) & (col < width) & (row >= 0) & (row < height)
     return row, col, inside
+
+
+def _seen_in_neighbourhood(instance: np.ndarray, row: np.ndarray, col: np.ndarray, owner: np.ndarray) -> np.ndarray:
+    """``(P,)`` bool: the ``(H, W)`` ``instance`` mask shows vehicle ``owner`` at pixel ``(row, col)`` or one of
+    its 8 neighbours (pixels inside the image only).
+
+    Samples off the image border look up 9 flat offsets with no clipping; the few on the border clip
+    their neighbours into the image, which only repeats pixels of their own neighbourhood.
+    """
+    height, width = instance.shape
+    seen = np.zeros(len(row), dtype=bool)
+    interior = (row >= 1) & (row <= height - 2) & (col >= 1) & (col <= width - 2)
+    flat = instance.reshape(-1)
+    base, own = row[interior] * width + col[interior], owner[interior]
+    hit = np.zeros(len(base), dtype=bool)
+    for offset in (-width - 1, -width, -width + 1, -1, 0, 1, width - 1, width, width + 1):
+        hit |= flat[base + offset] == own
+    seen[interior] = hit
+    edge = ~interior
+    re, ce, oe = row[edge], col[edge], owner[edge]
+    hit = np.zeros(len(re), dtype=bool)
+    for dr in (-1, 0, 1):
+        for dc in (-1, 0, 1):
+            hit |= instance[np.clip(re + dr, 0, height - 1), np.clip(ce + dc, 0, width - 1)] == oe
+    seen[edge] = hit
+    return seen
 
 
 def visible_fractions(
@@ -91,20 +129,15 @@ def visible_fractions(
         return out, inside_fraction
     owner = np.repeat(np.arange(n), m)
     flat_pts, flat_nrm = points.reshape(-1, 3), normals.reshape(-1, 3)
-    points_lidar = transform_points(world_to_lidar(rig), flat_pts)
+    points_rect = _lidar_to_rectified(transform_points(world_to_lidar(rig), flat_pts), calib)
     for k in range(k_cams):
         centre = camera_to_world(rig, k)[:3, 3]
         facing = np.einsum("ij,ij->i", flat_nrm, centre - flat_pts) > 0
-        row, col, inside = sample_pixels(points_lidar, facing, calib, k, width, height)
+        row, col, inside = _reference_pixels(points_rect, facing, calib.P[k], width, height)
         # a sample is seen when its vehicle is drawn at its pixel or a neighbour: samples on the
         # silhouette fall between pixel centres, which would read small vehicles as occluded
         visible = np.zeros(len(owner), dtype=bool)
-        ri, ci, oi = row[inside], col[inside], owner[inside]
-        seen_here = np.zeros(len(oi), dtype=bool)
-        for dr in (-1, 0, 1):
-            for dc in (-1, 0, 1):
-                seen_here |= instance[k, np.clip(ri + dr, 0, height - 1), np.clip(ci + dc, 0, width - 1)] == oi
-        visible[inside] = seen_here
+        visible[inside] = _seen_in_neighbourhood(instance[k], row[inside], col[inside], owner[inside])
         counted = np.bincount(owner[inside], minlength=n)
         seen = np.bincount(owner[visible], minlength=n)
         facing_count = np.bincount(owner[facing], minlength=n)

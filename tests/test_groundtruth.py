@@ -113,3 +113,23 @@ def test_label_rows_roundtrip_to_boxes():
     # camera 2 looks along the LiDAR's +x: its alpha is KITTI's usual ry - atan2(x, z)
     assert cam.alpha[0] == pytest.approx(
         (cam.rotation_y[0] - np.arctan2(cam.location[0, 0], cam.location[0, 2]) + np.pi) % (2 * np.pi) - np.pi)
+
+
+def test_neighbourhood_lookup_matches_the_clipped_3x3_rule():
+    """The flat-offset lookup (interior samples) and the clipped one (border samples) decide exactly as
+    looking at all 9 clipped neighbours of every sample does, border pixels and corners included."""
+    from roadside.groundtruth import _seen_in_neighbourhood
+
+    rng = np.random.default_rng(7)
+    height, width = 12, 17
+    instance = rng.integers(-2, 4, (height, width)).astype(np.int32)
+    rows, cols = np.meshgrid(np.arange(height), np.arange(width), indexing="ij")
+    row, col = np.repeat(rows.ravel(), 4), np.repeat(cols.ravel(), 4)
+    owner = np.tile(np.arange(4), height * width)
+    want = np.zeros(len(row), dtype=bool)
+    for dr in (-1, 0, 1):
+        for dc in (-1, 0, 1):
+            want |= instance[np.clip(row + dr, 0, height - 1), np.clip(col + dc, 0, width - 1)] == owner
+    got = _seen_in_neighbourhood(instance, row, col, owner)
+    assert np.array_equal(got, want)
+    assert 0 < got.mean() < 1  # the random mask leaves both outcomes
