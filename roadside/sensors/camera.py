@@ -11,6 +11,8 @@ stage is single-threaded, and pyrender spends about a millisecond of Python per 
   triangles, never reveal them, so the pruned world renders the same pixels), nearest first;
 * all vehicles of a frame (and their sun shadows) are **one** primitive uploaded per frame, with an
   index range per camera of the vehicles inside its frustum;
+* the sky dome is drawn once, when the renderer is built: each frame copies that picture in
+  (the cameras never move) and draws the world and the vehicles over it;
 * the four views are drawn into the tiles of one single-sample framebuffer (pyrender's offscreen
   path always multisamples 4x) and read back once, as RGBA bytes (split into colour and the instance
   alpha by OpenCV) and 32-bit unsigned depth, straight into numpy arrays: the formats llvmpipe reads
@@ -220,7 +222,7 @@ class _TileRenderer(pyrender.Renderer):
 
     def render_tiles(self, scene: pyrender.Scene, tiles: list, width: int, height: int, flags: int,
                      clear: tuple[float, float, float, float], rows: tuple[int, int] | None = None,
-                     alpha: bool = False):
+                     alpha: bool = False, background: int | None = None):
         """Draw views into tiles of the framebuffer and read the buffer back.
 
         The projection is flipped vertically (and front faces are clockwise to match), so each
@@ -236,6 +238,8 @@ class _TileRenderer(pyrender.Renderer):
             clear: background colour.
             rows: ``(first_row, num_rows)`` of the buffer to read back (default: all).
             alpha: also read back the alpha channel (uint8), which carries instance ids.
+            background: a framebuffer of the same size whose colour is copied in (``glBlitFramebuffer``)
+                instead of clearing the colour to ``clear``; depth is cleared either way.
 
         Returns:
             RGB uint8 (None with ``DEPTH_ONLY``) and uint32 depth of the rows read, and the alpha
@@ -256,7 +260,13 @@ class _TileRenderer(pyrender.Renderer):
         GL.glPolygonMode(GL.GL_FRONT_AND_BACK, GL.GL_FILL)
         GL.glViewport(0, 0, self.viewport_width, self.viewport_height)
         GL.glClearColor(*clear)
-        GL.glClear(GL.GL_COLOR_BUFFER_BIT | GL.GL_DEPTH_BUFFER_BIT)
+        if background is None:
+            GL.glClear(GL.GL_COLOR_BUFFER_BIT | GL.GL_DEPTH_BUFFER_BIT)
+        else:
+            GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, background)
+            w, h = self._main_fb_dims
+            GL.glBlitFramebuffer(0, 0, w, h, 0, 0, w, h, GL.GL_COLOR_BUFFER_BIT, GL.GL_NEAREST)
+            GL.glClear(GL.GL_DEPTH_BUFFER_BIT)
         proj = np.diag([1.0, -1.0, 1.0, 1.0]) @ scene.main_camera_node.camera.get_projection_matrix(width=width,
                                                                                                  height=height)
         program = None
@@ -341,6 +351,7 @@ class CameraRenderer:
         self._sky = sky_dome(lighting, self._dome_radius, np.array([*rig.pole_xy_m, 0.0]))
         self._scene.add(self._sky)
         self._static = self._build_static(world)
+        self._background_fb, self._background_cb = self._render_background()
         self._scene.add(self._static.mesh)
         self._vehicles: _Batch | None = None
         self._vehicle_node: pyrender.Node | None = None
@@ -382,6 +393,30 @@ class CameraRenderer:
             seen = np.unique(c[..., 0] + (c[..., 1] << 8) + (c[..., 2] << 16))
             out.append(seen[seen > 0] - 1)
         return out
+
+    def _render_background(self) -> tuple[int, int]:
+        """The sky dome alone in every tile, kept in a framebuffer of its own: ``(framebuffer, colour buffer)``.
+
+        The cameras never move, so the sky behind the scene is the same picture every frame. Each frame
+        copies it in (about 1 ms for the four views) instead of filling the dome's pixels again behind
+        the scene (about 6 ms). The images are the same: the dome, 2 km away, was drawn last and
+        showed only where nothing nearer was, and those pixels keep the copied sky; depth is cleared
+        to the far plane there, which reads as sky (0 m) as the dome's depth did.
+        """
+        n = len(self._sky.primitives[0].indices)
+        tiles = [(*self._tile(k), self._poses[k], [(self._sky, 0, n)]) for k in range(self.num_cameras)]
+        self._renderer.render_tiles(self._scene, tiles, self.width, self.height, self._flags,
+                                    (*self.lighting.sky_horizon, 0.0))
+        w, h = self._renderer._main_fb_dims
+        cb = GL.glGenRenderbuffers(1)
+        GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, cb)
+        GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_RGBA, w, h)
+        fb = GL.glGenFramebuffers(1)
+        GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, fb)
+        GL.glFramebufferRenderbuffer(GL.GL_DRAW_FRAMEBUFFER, GL.GL_COLOR_ATTACHMENT0, GL.GL_RENDERBUFFER, cb)
+        GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, self._renderer._main_fb)
+        GL.glBlitFramebuffer(0, 0, w, h, 0, 0, w, h, GL.GL_COLOR_BUFFER_BIT, GL.GL_NEAREST)
+        return fb, cb
 
     @property
     def static_triangles(self) -> list[int]:
@@ -479,10 +514,9 @@ class CameraRenderer:
             if self._vehicles is not None:
                 draws.append((self._vehicles.mesh, *self._vehicles.ranges[k]))
             draws.append((self._static.mesh, *self._static.ranges[k]))
-            draws.append((self._sky, 0, len(self._sky.primitives[0].indices)))
             tiles.append((*self._tile(k), self._poses[k], draws))
         return self._renderer.render_tiles(self._scene, tiles, self.width, self.height, flags,
-                                           (*self.lighting.sky_horizon, 0.0), rows, alpha)
+                                           (*self.lighting.sky_horizon, 0.0), rows, alpha, self._background_fb)
 
     def render_view(self, k: int, depth_only: bool = False) -> tuple[np.ndarray | None, np.ndarray]:
         """Camera K of the current scene: ``rgb`` ``(H, W, 3)`` uint8 (None if ``depth_only``) and
@@ -537,6 +571,8 @@ class CameraRenderer:
         if self._context is None:
             return
         self._context.make_current()
+        GL.glDeleteFramebuffers(1, [self._background_fb])
+        GL.glDeleteRenderbuffers(1, [self._background_cb])
         self._renderer.delete()
         self._context.delete_context()
         self._context = None

@@ -154,6 +154,24 @@ def test_pruning_hidden_static_triangles_changes_no_pixel(world, rig, renderer):
     assert np.mean(np.abs(depth - depth_full) > 1e-3) < 1e-4
 
 
+def test_copied_sky_gives_the_pixels_of_drawing_the_dome_last(world, rig, renderer):
+    """Each frame copies the sky rendered once at start; drawing the dome last behind the scene, every
+    frame (the renderer's earlier way), gives the same colour, depth and instance bytes."""
+    from roadside.scene.preview import queued_traffic
+
+    renderer.set_vehicles(queued_traffic(world.layout, 25, np.random.default_rng(4)))
+    fast = renderer._draw(list(range(rig.num_cameras)), renderer._flags, alpha=True)
+    sky = (renderer._sky, 0, len(renderer._sky.primitives[0].indices))
+    tiles = [(*renderer._tile(k), renderer._poses[k], [(renderer._vehicles.mesh, *renderer._vehicles.ranges[k]),
+                                                       (renderer._static.mesh, *renderer._static.ranges[k]), sky])
+             for k in range(rig.num_cameras)]
+    drawn = renderer._renderer.render_tiles(renderer._scene, tiles, renderer.width, renderer.height, renderer._flags,
+                                            (*renderer.lighting.sky_horizon, 0.0), alpha=True)
+    assert np.array_equal(fast[0], drawn[0]) and np.array_equal(fast[2], drawn[2])
+    assert np.array_equal(renderer._linear_depth(fast[1]), renderer._linear_depth(drawn[1]))
+    assert (renderer._linear_depth(fast[1]) == 0).mean() > 0.02  # there is sky in the views
+
+
 def _visible_fraction(states, instance, rig, k, i, n=256):
     """Share of vehicle i's front-facing visibility samples whose pixel in camera K shows vehicle i."""
     from roadside.scene.vehicles import visibility_samples_world
