@@ -3,15 +3,20 @@
 Two measurements:
 
 1. **stages**: one scenario of the profile in this process, frame by frame, timing each stage
-   (SUMO stepping, scene update, the four cameras, the LiDAR, surface samples, labels, writing).
+   (SUMO stepping, scene update, the four cameras, the LiDAR, surface samples, labels, writing):
+   median and p95 over ``--frames`` frames.
 2. **throughput**: ``roadside.dataset.simulate.simulate`` end to end with ``--workers`` scenario processes,
-   the way a dataset is really recorded (startup of the workers included and reported apart).
+   the way a dataset is really recorded, ``--throughput-frames`` frames spread over the profile's
+   scenarios. A thread watches the frames' meta files appear (a frame is complete when its meta file
+   exists), so the start-up (spawning the workers, imports, building the world, SUMO's warm-up) is
+   reported apart from the steady rate: ``sim_fps`` counts every second from the call to its return,
+   ``sim_fps_steady`` the frames after the first over the time from the first to the last.
 
 Prints a table, then a JSON object as the last line::
 
-    {"sim_fps": ..., "sim_fps_per_process": ..., "stages_ms": {...}, "frames": N, "workers": W, ...}
+    {"sim_fps": ..., "sim_fps_steady": ..., "sim_fps_per_process": ..., "stages_ms": {...}, ...}
 
-    python benchmarks/bench_sim.py [--profile cpu] [--frames 40] [--workers 2]
+    python benchmarks/bench_sim.py [--profile cpu] [--frames 100] [--throughput-frames 240] [--workers 2]
 """
 
 from __future__ import annotations
@@ -20,6 +25,7 @@ import argparse
 import json
 import os
 import tempfile
+import threading
 import time
 from collections import defaultdict
 from pathlib import Path
@@ -36,8 +42,9 @@ from roadside.sim.network import build_network
 from roadside.sim.traffic import TrafficSimulation
 
 
-def stage_timings(profile, frames: int, seed: int, out: Path) -> tuple[dict[str, float], float, int]:
-    """Median ms per stage over ``frames`` frames of scenario 0, one process; and the median vehicle count."""
+def stage_timings(profile, frames: int, seed: int, out: Path) -> tuple[dict[str, list[float]], float, int]:
+    """ms per stage of each of ``frames`` frames of scenario 0, one process; the set-up ms and the median
+    vehicle count."""
     net = build_network(profile.traffic, out / "sumo").net
     for sub in ["velodyne", "calib", "label_velo", "meta"] + [f"{p}_{k}" for k in range(profile.rig.num_cameras)
                                                             for p in ("image", "label")]:
@@ -70,38 +77,70 @@ def stage_timings(profile, frames: int, seed: int, out: Path) -> tuple[dict[str,
                 times[name].append(ms)
             times["total"].append(1000 * (t2 - t0))
     suite.close()
-    return {k: float(np.median(v)) for k, v in times.items()}, setup_ms, int(np.median(counts))
+    return dict(times), setup_ms, int(np.median(counts))
+
+
+def watched_simulate(profile, out: Path, frames: int, seed: int, workers: int) -> tuple[float, list[float]]:
+    """``simulate`` into ``out``: its wall time in s, and when (s after the call) each frame's meta file appeared."""
+    meta, seen, stamps, done = out / "training" / "meta", set(), [], threading.Event()
+
+    def watch() -> None:
+        while not done.is_set():
+            if meta.is_dir():
+                for name in os.listdir(meta):
+                    if name.endswith(".json") and name not in seen:
+                        seen.add(name)
+                        stamps.append(time.perf_counter() - t)
+            time.sleep(0.02)
+
+    t = time.perf_counter()
+    watcher = threading.Thread(target=watch, name="watch-frames", daemon=True)
+    watcher.start()
+    try:
+        simulate(profile, out, frames=frames, seed=seed, workers=workers, progress=False)
+        wall = time.perf_counter() - t
+    finally:
+        done.set()
+        watcher.join()
+    return wall, sorted(stamps)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--profile", default="cpu")
-    parser.add_argument("--frames", type=int, default=40)
+    parser.add_argument("--frames", type=int, default=100, help="frames timed stage by stage, one process")
+    parser.add_argument("--throughput-frames", type=int, default=240,
+                        help="frames simulate() records with --workers (spread over the profile's scenarios)")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
     profile = load_profile(args.profile)
 
     with tempfile.TemporaryDirectory() as tmp:
-        stages, setup_ms, vehicles = stage_timings(profile, args.frames, args.seed, Path(tmp) / "stages")
-        t = time.perf_counter()
-        simulate(profile, Path(tmp) / "throughput", frames=args.frames, seed=args.seed, workers=args.workers,
-                 progress=False)
-        wall = time.perf_counter() - t
+        times, setup_ms, vehicles = stage_timings(profile, args.frames, args.seed, Path(tmp) / "stages")
+        wall, stamps = watched_simulate(profile, Path(tmp) / "throughput", args.throughput_frames, args.seed,
+                                        args.workers)
 
-    print(f"{'stage':<18}{'ms / frame':>12}")
-    for name, ms in stages.items():
-        print(f"{name:<18}{ms:>12.1f}")
-    per_process = 1000 / stages["total"]
+    median = {k: float(np.median(v)) for k, v in times.items()}
+    p95 = {k: float(np.percentile(v, 95)) for k, v in times.items()}
+    print(f"{'stage':<18}{'median ms':>12}{'p95 ms':>10}")
+    for name in times:
+        print(f"{name:<18}{median[name]:>12.1f}{p95[name]:>10.1f}")
+    per_process = 1000 / median["total"]
+    steady = (len(stamps) - 1) / (stamps[-1] - stamps[0]) if len(stamps) > 1 and stamps[-1] > stamps[0] else 0.0
     print(f"one process: {per_process:.1f} frames/s steady state (setup {setup_ms / 1000:.1f} s); "
-          f"simulate() with {args.workers} workers: {args.frames} frames in {wall:.1f} s")
+          f"simulate() with {args.workers} workers: {args.throughput_frames} frames in {wall:.1f} s, the first "
+          f"after {stamps[0]:.1f} s, then {steady:.1f} frames/s")
     print(json.dumps({
-        "sim_fps": round(args.frames / wall, 2),
+        "sim_fps": round(args.throughput_frames / wall, 2),
+        "sim_fps_steady": round(steady, 2),
+        "first_frame_s": round(stamps[0], 2) if stamps else None,
         "sim_fps_per_process": round(per_process, 2),
-        "stages_ms": {k: round(v, 2) for k, v in stages.items()},
-        "frames": args.frames, "workers": args.workers, "vehicles_median": vehicles,
-        "setup_s": round(setup_ms / 1000, 2), "wall_s": round(wall, 2), "profile": args.profile,
-        "load_average": round(os.getloadavg()[0], 2),
+        "stages_ms": {k: round(v, 2) for k, v in median.items()},
+        "stages_p95_ms": {k: round(v, 2) for k, v in p95.items()},
+        "frames": args.frames, "throughput_frames": args.throughput_frames, "workers": args.workers,
+        "vehicles_median": vehicles, "setup_s": round(setup_ms / 1000, 2), "wall_s": round(wall, 2),
+        "profile": args.profile, "load_average": round(os.getloadavg()[0], 2),
     }))
 
 
