@@ -6,7 +6,7 @@ filter on every row and deflates with zlib: 14 ms for one 640 x 480 frame of our
 times per recorded frame, and the largest stage of ``benchmarks/bench_sim.py`` after the renders.
 Here every row gets the same filter (``Up``, the difference from the row above, one numpy
 subtraction), and the stream is deflated by Intel's ISA-L (``isal``, a zlib-compatible library),
-1.5-2 ms an image on the same CPU, and the files are no larger (52 KB against Pillow's 56 KB on a
+1.2-2 ms an image on the same CPU, and the files are no larger (52 KB against Pillow's 56 KB on a
 frame of the ``cpu`` dataset). Any PNG decoder reads the file; the pixels are exactly those given
 (tested against Pillow's decoder).
 
