@@ -11,6 +11,7 @@ import numpy as np
 from roadside.atomic import write_text_atomic
 from roadside.config import Profile
 from roadside.config.conditions import CLEAR, Condition
+from roadside.dataset.pool import tick
 from roadside.groundtruth import (
     camera_labels,
     camera_truth,
@@ -134,8 +135,11 @@ def record_frame(out_dir: Path, fid: str, scenario_index: int, time_s: float, ve
     return {"labels": 1000 * (t1 - t0), "writing": 1000 * (t2 - t1)}
 
 
-def record_scenario(task: ScenarioTask, ticks=None) -> list[str]:
-    """Worker: run one scenario's SUMO simulation and write its missing frames. Returns the frame ids."""
+def record_scenario(task: ScenarioTask) -> list[str]:
+    """Worker: run one scenario's SUMO simulation and write its missing frames. Returns the frame ids.
+
+    Each frame, done or found done, ticks the queue of the pool it runs in (:func:`roadside.dataset.pool.tick`).
+    """
 
     profile, out_dir = task.profile, task.out_dir
     rig, ds = profile.rig, profile.dataset
@@ -176,8 +180,7 @@ def record_scenario(task: ScenarioTask, ticks=None) -> list[str]:
                                                        condition_rng(task.seed, task.scenario_index, j, condition))
                     record_frame(folder, fid, task.scenario_index, sim.time_s, vehicles, frame, profile, calib,
                                  calib_text, condition, sensed, info)
-            if ticks is not None:
-                ticks.put(1)
+            tick()
     if outputs is not None:  # SUMO has closed its files: give them their final names
         finish_outputs(net.parent / outputs.folder)
     return ids

@@ -114,7 +114,7 @@ def run_scenarios(tasks: list[ScenarioTask], workers: int, desc: str, progress: 
     if executor == "ray":
         return _run_scenarios_ray(tasks, workers, address, desc, progress)
     with scenario_pool(min(workers, len(tasks))) as (pool, ticks):
-        futures = [pool.submit(record_scenario, t, ticks) for t in tasks]
+        futures = [pool.submit(record_scenario, t) for t in tasks]
         with tqdm(total=frames, desc=desc, unit="frame", disable=not progress) as bar:
             done = 0
             while done < frames:

@@ -19,17 +19,17 @@ PARENT = textwrap.dedent("""
     import sys
     import time
 
-    from roadside.dataset.pool import scenario_pool
+    from roadside.dataset.pool import scenario_pool, tick
 
 
-    def nap(ticks):
-        ticks.put(os.getpid())
+    def nap():
+        tick(os.getpid())
         time.sleep(300)
 
 
     if __name__ == "__main__":
         with scenario_pool(2) as (pool, ticks):
-            futures = [pool.submit(nap, ticks) for _ in range(2)]
+            futures = [pool.submit(nap) for _ in range(2)]
             pids = sorted(ticks.get(timeout=120) for _ in range(2))
             print(" ".join(map(str, pids)), flush=True)
             time.sleep(300)
@@ -57,7 +57,7 @@ def _running(pid: int) -> bool:
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
-def test_workers_and_manager_die_with_a_killed_parent(tmp_path):
+def test_workers_and_every_other_child_die_with_a_killed_parent(tmp_path):
     script = tmp_path / "parent.py"
     script.write_text(PARENT)
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(__file__).parents[2]),
@@ -67,8 +67,7 @@ def test_workers_and_manager_die_with_a_killed_parent(tmp_path):
     try:
         workers = {int(p) for p in parent.stdout.readline().split()}
         children = _children(parent.pid)
-        assert len(workers) == 2 and workers <= children
-        assert len(children - workers) >= 1  # the Manager process behind the queue
+        assert len(workers) == 2 and workers <= children  # and multiprocessing's resource tracker, if it started one
         assert all(_running(p) for p in children)
         parent.send_signal(signal.SIGKILL)
         parent.wait(timeout=10)
