@@ -78,6 +78,11 @@ def test_live_page_receives_ten_updates_a_second(browser, explorer, states):
     live = LiveTwin(replay_passes(lambda: states, loop=True), speed=1.0)  # 10 Hz states in real time
     with LiveServer(page_html(explorer, live=True), live) as server:
         open_page(browser, server.url)
+        # the window below is the five seconds after the first second of updates: start the 6.5 s once the
+        # first update is there (counting from the page's load, a slow first update cut the last second short)
+        deadline = time.monotonic() + 30
+        while not browser.execute_script("return window.explorer.arrivals.length") and time.monotonic() < deadline:
+            time.sleep(0.05)
         time.sleep(6.5)
         arrivals = np.array(browser.execute_script("return window.explorer.arrivals"), dtype=float) / 1000.0
         lags = np.array(browser.execute_script("return window.explorer.lags"), dtype=float)
