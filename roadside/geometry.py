@@ -118,6 +118,14 @@ def reference_to_image(points_ref: np.ndarray, projection: np.ndarray) -> tuple[
     return hom[..., :2] / safe[..., None], depth
 
 
+def lidar_to_rectified(points_lidar: np.ndarray, r0_rect: np.ndarray, tr_velo_to_cam: np.ndarray) -> np.ndarray:
+    """``R0_rect Tr_velo_to_cam x``: ``(..., 3)`` lidar points -> ``(..., 3)`` rectified reference frame, metres.
+
+    The camera-independent half of :func:`lidar_to_image`, for projecting the same points into several cameras.
+    """
+    return lidar_to_reference(points_lidar, tr_velo_to_cam) @ np.asarray(r0_rect, dtype=np.float64).T
+
+
 def lidar_to_image(
     points_lidar: np.ndarray, projection: np.ndarray, r0_rect: np.ndarray, tr_velo_to_cam: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -125,8 +133,7 @@ def lidar_to_image(
 
     Returns ``uv`` ``(..., 2)`` pixels and ``depth`` ``(...)`` metres (see :func:`reference_to_image`).
     """
-    ref = lidar_to_reference(points_lidar, tr_velo_to_cam) @ np.asarray(r0_rect, dtype=np.float64).T
-    return reference_to_image(ref, projection)
+    return reference_to_image(lidar_to_rectified(points_lidar, r0_rect, tr_velo_to_cam), projection)
 
 
 # --------------------------------------------------------------------------- boxes

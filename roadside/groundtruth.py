@@ -21,6 +21,7 @@ from roadside.config import LabelConfig, RigConfig
 from roadside.geometry import (
     box_corners,
     boxes_to_image_2d,
+    lidar_to_rectified,
     lidar_to_reference,
     observation_angle,
     reference_to_image,
@@ -59,13 +60,8 @@ def sample_pixels(points_lidar: np.ndarray, facing: np.ndarray, calib: Calib, k:
     """Where surface samples fall in image K: ``row``, ``col`` ``(P,)`` int pixel indices and ``inside``
     ``(P,)`` bool, the sample faces the camera (``facing``), lies in front of it and projects into the
     ``width`` x ``height`` image. ``points_lidar`` ``(P, 3)`` lidar frame, metres."""
-    return _reference_pixels(_lidar_to_rectified(points_lidar, calib), facing, calib.P[k], width, height)
-
-
-def _lidar_to_rectified(points_lidar: np.ndarray, calib: Calib) -> np.ndarray:
-    """``(P, 3)`` lidar points -> the rectified reference frame, the first half of ``Calib.lidar_to_image``
-    (the same operations, so the same bits), shared by every camera."""
-    return lidar_to_reference(points_lidar, calib.Tr_velo_to_cam) @ np.asarray(calib.R0_rect, dtype=np.float64).T
+    points_rect = lidar_to_rectified(points_lidar, calib.R0_rect, calib.Tr_velo_to_cam)
+    return _reference_pixels(points_rect, facing, calib.P[k], width, height)
 
 
 def _reference_pixels(points_rect: np.ndarray, facing: np.ndarray, projection: np.ndarray, width: int,
@@ -129,7 +125,8 @@ def visible_fractions(
         return out, inside_fraction
     owner = np.repeat(np.arange(n), m)
     flat_pts, flat_nrm = points.reshape(-1, 3), normals.reshape(-1, 3)
-    points_rect = _lidar_to_rectified(transform_points(world_to_lidar(rig), flat_pts), calib)
+    points_rect = lidar_to_rectified(transform_points(world_to_lidar(rig), flat_pts), calib.R0_rect,
+                                     calib.Tr_velo_to_cam)
     for k in range(k_cams):
         centre = camera_to_world(rig, k)[:3, 3]
         facing = np.einsum("ij,ij->i", flat_nrm, centre - flat_pts) > 0

@@ -220,6 +220,25 @@ class _TileRenderer(pyrender.Renderer):
             return color, depth, a
         return color, depth
 
+    def _copy_color(self, source: int, target: int) -> None:
+        w, h = self._main_fb_dims
+        GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, source)
+        GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, target)
+        GL.glBlitFramebuffer(0, 0, w, h, 0, 0, w, h, GL.GL_COLOR_BUFFER_BIT, GL.GL_NEAREST)
+
+    def keep_color(self) -> tuple[int, int]:
+        """A copy of the main framebuffer's colour in a framebuffer of its own, ``(framebuffer, renderbuffer)``,
+        for :meth:`render_tiles`' ``background`` (the caller deletes both)."""
+        w, h = self._main_fb_dims
+        cb = GL.glGenRenderbuffers(1)
+        GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, cb)
+        GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_RGBA, w, h)
+        fb = GL.glGenFramebuffers(1)
+        GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, fb)
+        GL.glFramebufferRenderbuffer(GL.GL_DRAW_FRAMEBUFFER, GL.GL_COLOR_ATTACHMENT0, GL.GL_RENDERBUFFER, cb)
+        self._copy_color(self._main_fb, fb)
+        return fb, cb
+
     def render_tiles(self, scene: pyrender.Scene, tiles: list, width: int, height: int, flags: int,
                      clear: tuple[float, float, float, float], rows: tuple[int, int] | None = None,
                      alpha: bool = False, background: int | None = None):
@@ -263,9 +282,7 @@ class _TileRenderer(pyrender.Renderer):
         if background is None:
             GL.glClear(GL.GL_COLOR_BUFFER_BIT | GL.GL_DEPTH_BUFFER_BIT)
         else:
-            GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, background)
-            w, h = self._main_fb_dims
-            GL.glBlitFramebuffer(0, 0, w, h, 0, 0, w, h, GL.GL_COLOR_BUFFER_BIT, GL.GL_NEAREST)
+            self._copy_color(background, self._main_fb)
             GL.glClear(GL.GL_DEPTH_BUFFER_BIT)
         proj = np.diag([1.0, -1.0, 1.0, 1.0]) @ scene.main_camera_node.camera.get_projection_matrix(width=width,
                                                                                                  height=height)
@@ -407,16 +424,7 @@ class CameraRenderer:
         tiles = [(*self._tile(k), self._poses[k], [(self._sky, 0, n)]) for k in range(self.num_cameras)]
         self._renderer.render_tiles(self._scene, tiles, self.width, self.height, self._flags,
                                     (*self.lighting.sky_horizon, 0.0))
-        w, h = self._renderer._main_fb_dims
-        cb = GL.glGenRenderbuffers(1)
-        GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, cb)
-        GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_RGBA, w, h)
-        fb = GL.glGenFramebuffers(1)
-        GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, fb)
-        GL.glFramebufferRenderbuffer(GL.GL_DRAW_FRAMEBUFFER, GL.GL_COLOR_ATTACHMENT0, GL.GL_RENDERBUFFER, cb)
-        GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, self._renderer._main_fb)
-        GL.glBlitFramebuffer(0, 0, w, h, 0, 0, w, h, GL.GL_COLOR_BUFFER_BIT, GL.GL_NEAREST)
-        return fb, cb
+        return self._renderer.keep_color()
 
     @property
     def static_triangles(self) -> list[int]:
