@@ -14,7 +14,9 @@ bfloat16, channels-last), ``ov-fp32``, ``ov-bf16``, ``ov-int8`` (backbone and he
 ``roadside.detect3d.runtime``; INT8 calibrated on ``--calibration`` training sweeps of ``--data``, or on
 synthetic sweeps without data), ``onnx`` (the float32 network in ONNX Runtime), ``compile`` (bf16 with
 ``torch.compile`` on backbone and head). The last line is a JSON object: ``fps`` and ``stages_ms``
-(``pillars``, ``network``, ``postprocess``, medians) of the default ``bf16`` path, and every mode under ``modes``
+(``pillars``, ``network``, ``postprocess``, medians) of ``mode``, the profile's own inference path on this CPU
+(``profile_path``, ``roadside.detect3d.runtime.path_name``: ``bf16`` where the CPU has it in hardware, else
+``fp32``; the first mode timed when that one was not), and every mode under ``modes``
 with ``fps_best`` / ``stages_ms_best`` of its fastest sweep (on a shared machine the median carries other
 jobs' load; ``load_avg_1min`` says how much there was), ``ms_p95``, and the network's
 ``gflop_per_call`` (PyTorch's FLOP counter on the float32 modules, one sweep), ``achieved_gflops`` and
@@ -43,6 +45,7 @@ from roadside.detect3d.pointpillars.model import PointPillars
 from roadside.detect3d.pointpillars.ops import build_pillars
 from roadside.detect3d.pointpillars.synthetic import TYPE_SIZES, corner_buildings, random_vehicle_boxes, raycast_sweep
 from roadside.detect3d.predict import PillarsDetector
+from roadside.detect3d.runtime import path_name
 from roadside.flops import count_flops, peak_gflops, roofline
 from roadside.kitti.dataset import KittiDataset
 
@@ -260,9 +263,12 @@ def main() -> None:
     if args.train_steps:
         results["train"] = _time_training(args, sweeps)
         print("train", json.dumps(results["train"]), flush=True)
-    primary = results.get("bf16") or next(iter(results.values()))
+    timed = [m for m in results if "stages_ms" in results[m]]
+    own = path_name(infer)  # the profile's path on this CPU: fp32 where bf16 would be emulated
+    headline = own if own in timed else timed[0]
+    primary = results[headline]
     print(json.dumps({
-        "fps": primary["fps"], "stages_ms": primary["stages_ms"], "mode": "bf16" if "bf16" in results else modes[0],
+        "fps": primary["fps"], "stages_ms": primary["stages_ms"], "mode": headline, "profile_path": own,
         "variant": args.variant, "weights": args.checkpoint or "random", "sweeps": "data" if args.data else "synthetic",
         "threads": args.threads, "score_threshold": infer.score_threshold, "cpu": platform.processor() or platform.machine(),
         "load_avg_1min": round(os.getloadavg()[0], 2), "gflop_per_call": round(gflop, 3), "peak_gflops": peak,

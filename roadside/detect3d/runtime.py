@@ -56,6 +56,21 @@ def resolve_precision(infer: Infer3DConfig, native_bf16: bool | None = None) -> 
     return precision
 
 
+def path_name(infer: Infer3DConfig, native_bf16: bool | None = None) -> str:
+    """The name ``benchmarks/bench_pointpillars.py`` gives the inference path ``infer`` runs on this CPU:
+    ``fp32`` or ``bf16`` (PyTorch), ``ov-fp32``, ``ov-bf16`` or ``ov-int8`` (OpenVINO), the precision
+    resolved by :func:`resolve_precision`. The benchmark's headline is this path's rate, so a CPU
+    without bf16 in hardware reports the fp32 path it runs, not the emulated bf16 one it would not.
+
+    >>> path_name(Infer3DConfig(), native_bf16=True), path_name(Infer3DConfig(), native_bf16=False)
+    ('bf16', 'fp32')
+    >>> path_name(Infer3DConfig(backend="openvino", precision="int8"))
+    'ov-int8'
+    """
+    precision = resolve_precision(infer, native_bf16)
+    return f"ov-{precision}" if infer.backend == "openvino" else precision
+
+
 class BevNetwork(nn.Module):
     """Backbone + head of a PointPillars on a channels-last pseudo-image: ``(B, ny, nx, C)`` -> ``(B, H, W, 10 A)``."""
 

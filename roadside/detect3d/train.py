@@ -176,8 +176,9 @@ def run_key(profile: Profile, variant_name: str, data_root: str | Path) -> dict:
 def emulated_bf16_message(bf16: bool, device: torch.device, native_bf16: bool | None = None) -> str | None:
     """The one-line warning for a bf16 budget on a CPU without bf16 in hardware (None where there is nothing
     to say). The budget keeps its bf16 (the profile decides the run, not the machine), but oneDNN emulates
-    it there, 2.5-4x slower than fp32 (:mod:`roadside.flops`); a profile with ``detect3d.train.bf16: false``
-    is the faster run on such a CPU, and a different one.
+    it there: 2.5-4x slower than fp32 with AVX-512, 10x with AVX2 alone (README: On a CPU without bf16 in
+    hardware). A profile with ``detect3d.train.bf16: false`` (``smoke``'s) is the faster run on such a CPU, and a
+    different one.
 
     >>> emulated_bf16_message(True, torch.device("cpu"), native_bf16=True) is None
     True

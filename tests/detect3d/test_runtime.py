@@ -105,3 +105,13 @@ def test_auto_precision_is_bf16_only_where_the_cpu_has_it():
     assert resolve_precision(Infer3DConfig(bf16=False), native_bf16=True) == "fp32"
     assert resolve_precision(Infer3DConfig(precision="bf16"), native_bf16=False) == "bf16"  # named: kept
     assert resolve_precision(Infer3DConfig(precision="int8", backend="openvino"), native_bf16=False) == "int8"
+
+
+def test_the_benchmark_names_the_path_the_profile_runs_on_this_cpu():
+    from roadside.detect3d.runtime import path_name
+
+    assert path_name(Infer3DConfig(), native_bf16=False) == "fp32"  # not the emulated bf16 path
+    assert path_name(Infer3DConfig(), native_bf16=True) == "bf16"
+    assert path_name(Infer3DConfig(precision="bf16"), native_bf16=False) == "bf16"  # named: kept
+    assert path_name(Infer3DConfig(backend="openvino"), native_bf16=False) == "ov-fp32"
+    assert path_name(Infer3DConfig(backend="openvino", precision="int8"), native_bf16=True) == "ov-int8"
