@@ -1,7 +1,7 @@
 """PointPillars inference speed on the CPU, by stage, for one sweep at a time.
 
     python benchmarks/bench_pointpillars.py [--variant roadside360] [--checkpoint RUN/model.pt] [--data DIR]
-                                            [--modes fp32,bf16] [--onnx] [--compile] [--baseline]
+                                            [--modes fp32,bf16,ov-int8] [--onnx] [--compile] [--baseline]
 
 Sweeps: the first ``--frames`` of ``DIR``'s test split, or synthetic 64 x 390-ray sweeps of 25 vehicles
 and four corner buildings (``roadside.detect3d.pointpillars.synthetic``; about 18,000 returns of 25,000 rays).
@@ -9,8 +9,9 @@ Weights: a trained ``model.pt`` (``--checkpoint``; with ``--data`` and no ``--ch
 finished run of the variant on that dataset, ``roadside.detect3d.train.default_run_dir``, when it exists), or a random initialisation with anchors of the simulation's four
 vehicle sizes (then few anchors pass the score threshold and post-processing is cheap; pass
 ``--score-threshold 0`` to time NMS on the full ``pre_nms_top_k`` candidates).
-Modes: ``fp32`` (eager, BatchNorm folded), ``bf16`` (the default inference path: backbone and head in
-bfloat16, channels-last), ``ov-fp32``, ``ov-bf16``, ``ov-int8`` (backbone and head in OpenVINO,
+Modes (default ``fp32,bf16``, and ``fp32`` alone on a CPU without bf16 in hardware, where one emulated bf16
+sweep took 7 s on an AVX2 EPYC): ``fp32`` (eager, BatchNorm folded), ``bf16`` (backbone and head in
+bfloat16, channels-last; the profile's path where the CPU has bf16 in hardware), ``ov-fp32``, ``ov-bf16``, ``ov-int8`` (backbone and head in OpenVINO,
 ``roadside.detect3d.runtime``; INT8 calibrated on ``--calibration`` training sweeps of ``--data``, or on
 synthetic sweeps without data), ``onnx`` (the float32 network in ONNX Runtime), ``compile`` (bf16 with
 ``torch.compile`` on backbone and head). The last line is a JSON object: ``fps`` and ``stages_ms``
@@ -46,7 +47,7 @@ from roadside.detect3d.pointpillars.ops import build_pillars
 from roadside.detect3d.pointpillars.synthetic import TYPE_SIZES, corner_buildings, random_vehicle_boxes, raycast_sweep
 from roadside.detect3d.predict import PillarsDetector
 from roadside.detect3d.runtime import path_name
-from roadside.flops import count_flops, peak_gflops, roofline
+from roadside.flops import count_flops, cpu_has_native_bf16, peak_gflops, roofline
 from roadside.kitti.dataset import KittiDataset
 
 
@@ -185,7 +186,8 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=20)
     ap.add_argument("--warmup", type=int, default=3)
     ap.add_argument("--threads", type=int, default=2)
-    ap.add_argument("--modes", default="fp32,bf16")
+    ap.add_argument("--modes", help="comma-separated (default fp32,bf16; fp32 alone on a CPU without bf16 in hardware, "
+                    "where one emulated bf16 sweep takes seconds)")
     ap.add_argument("--onnx", action="store_true")
     ap.add_argument("--compile", action="store_true")
     ap.add_argument("--baseline", action="store_true", help="also time roadside.detect3d.baseline on the same sweeps")
@@ -209,6 +211,8 @@ def main() -> None:
             args.checkpoint = str(found)
             print(f"weights: {found}", flush=True)
     sweeps = _sweeps(args)
+    if args.modes is None:
+        args.modes = "fp32,bf16" if cpu_has_native_bf16() else "fp32"
     modes = [m for m in args.modes.split(",") if m]
     results: dict[str, dict] = {}
     peak = peak_gflops(args.threads)
