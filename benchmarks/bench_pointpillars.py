@@ -9,7 +9,8 @@ Weights: a trained ``model.pt`` (``--checkpoint``; with ``--data`` and no ``--ch
 finished run of the variant on that dataset, ``roadside.detect3d.train.default_run_dir``, when it exists), or a random initialisation with anchors of the simulation's four
 vehicle sizes (then few anchors pass the score threshold and post-processing is cheap; pass
 ``--score-threshold 0`` to time NMS on the full ``pre_nms_top_k`` candidates).
-Modes (default ``fp32,bf16``, and ``fp32`` alone on a CPU without bf16 in hardware, where one emulated bf16
+Modes (default: ``fp32`` and the profile's own path on this CPU, ``roadside.detect3d.runtime.path_name``; for
+``cpu``, ``fp32,bf16`` where the CPU has bf16 in hardware and ``fp32`` alone elsewhere, where one emulated bf16
 sweep took 7 s on an AVX2 EPYC): ``fp32`` (eager, BatchNorm folded), ``bf16`` (backbone and head in
 bfloat16, channels-last; the profile's path where the CPU has bf16 in hardware), ``ov-fp32``, ``ov-bf16``, ``ov-int8`` (backbone and head in OpenVINO,
 ``roadside.detect3d.runtime``; INT8 calibrated on ``--calibration`` training sweeps of ``--data``, or on
@@ -47,7 +48,7 @@ from roadside.detect3d.pointpillars.ops import build_pillars
 from roadside.detect3d.pointpillars.synthetic import TYPE_SIZES, corner_buildings, random_vehicle_boxes, raycast_sweep
 from roadside.detect3d.predict import PillarsDetector
 from roadside.detect3d.runtime import path_name
-from roadside.flops import count_flops, cpu_has_native_bf16, peak_gflops, roofline
+from roadside.flops import count_flops, peak_gflops, roofline
 from roadside.kitti.dataset import KittiDataset
 
 
@@ -186,8 +187,8 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=20)
     ap.add_argument("--warmup", type=int, default=3)
     ap.add_argument("--threads", type=int, default=2)
-    ap.add_argument("--modes", help="comma-separated (default fp32,bf16; fp32 alone on a CPU without bf16 in hardware, "
-                    "where one emulated bf16 sweep takes seconds)")
+    ap.add_argument("--modes", help="comma-separated (default: fp32 and the profile's own path on this CPU, "
+                    "roadside.detect3d.runtime.path_name)")
     ap.add_argument("--onnx", action="store_true")
     ap.add_argument("--compile", action="store_true")
     ap.add_argument("--baseline", action="store_true", help="also time roadside.detect3d.baseline on the same sweeps")
@@ -211,9 +212,8 @@ def main() -> None:
             args.checkpoint = str(found)
             print(f"weights: {found}", flush=True)
     sweeps = _sweeps(args)
-    if args.modes is None:
-        args.modes = "fp32,bf16" if cpu_has_native_bf16() else "fp32"
-    modes = [m for m in args.modes.split(",") if m]
+    own = path_name(infer)  # the profile's path on this CPU: fp32 where bf16 would be emulated
+    modes = [m for m in args.modes.split(",") if m] if args.modes else list(dict.fromkeys(["fp32", own]))
     results: dict[str, dict] = {}
     peak = peak_gflops(args.threads)
     reference = _detector(args, dataclasses.replace(infer, bf16=False, channels_last=False))
@@ -268,7 +268,6 @@ def main() -> None:
         results["train"] = _time_training(args, sweeps)
         print("train", json.dumps(results["train"]), flush=True)
     timed = [m for m in results if "stages_ms" in results[m]]
-    own = path_name(infer)  # the profile's path on this CPU: fp32 where bf16 would be emulated
     headline = own if own in timed else timed[0]
     primary = results[headline]
     print(json.dumps({
