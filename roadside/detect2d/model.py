@@ -52,11 +52,16 @@ def build_network(model_yaml: str | dict, num_classes: int, verbose: bool = Fals
     (True, 32)
     """
     offline.setup()
-    from ultralytics.nn.tasks import (
-        DetectionModel,  # deferred: ultralytics only after roadside.detect2d.offline.setup()
+    from ultralytics.nn.tasks import (  # deferred: ultralytics only after roadside.detect2d.offline.setup()
+        DetectionModel,
+        yaml_model_load,
     )
 
-    return DetectionModel(cfg=model_yaml, nc=num_classes, verbose=verbose)
+    # the class count set in the YAML here: passed to DetectionModel alone, it overrides the YAML's and logs so at
+    # INFO, which prints or not by the logger's state (a doctest in a fresh process saw the line); same network
+    cfg = dict(model_yaml) if isinstance(model_yaml, dict) else yaml_model_load(model_yaml)
+    cfg["nc"] = num_classes
+    return DetectionModel(cfg=cfg, nc=num_classes, verbose=verbose)
 
 
 def _ready(net: torch.nn.Module, names: tuple[str, ...], epochs: int, imgsz: int) -> LoadedModel:
