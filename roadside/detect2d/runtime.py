@@ -34,6 +34,9 @@ from roadside.config.detect2d import INT8_RECIPE, Infer2DConfig
 from roadside.detect2d.model import LoadedModel
 from roadside.flops import cpu_has_native_bf16
 
+#: torch's deprecation note at each ``torch.jit.trace`` (``openvino.convert_model`` traces): library noise
+_TRACE_DEPRECATED = r"`torch\.jit\.trace(_method)?` is deprecated"
+
 
 def resolve_precision(precision: str) -> str:
     """``fp32`` or ``bf16`` for an :class:`Infer2DConfig` precision (``auto``: bf16 where the CPU has it in
@@ -247,6 +250,8 @@ class OpenVinoRunner:
         try:
             with torch.no_grad(), warnings.catch_warnings():
                 warnings.filterwarnings("ignore", category=torch.jit.TracerWarning)
+                # convert_model traces the module with torch.jit, which torch 2.15 marks deprecated at each call
+                warnings.filterwarnings("ignore", message=_TRACE_DEPRECATED, category=FutureWarning)
                 example = torch.zeros(shape, dtype=torch.uint8)
                 net(example)  # the head caches its anchor grid for the shape: the traces then agree
                 ov_model = ov.convert_model(net, example_input=example)

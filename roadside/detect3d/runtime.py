@@ -23,6 +23,7 @@ layout: no transpose is copied), the output the head's map ``(1, H, W, 10 A)``
 from __future__ import annotations
 
 import hashlib
+import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -36,6 +37,9 @@ from roadside.flops import cpu_has_native_bf16
 
 #: Backends of :class:`~roadside.config.detect3d.Infer3DConfig` and the precisions each runs.
 PRECISIONS = {"torch": ("fp32", "bf16"), "openvino": ("fp32", "bf16", "int8")}
+
+#: torch's deprecation note at each ``torch.jit.trace`` (``openvino.convert_model`` traces): library noise
+_TRACE_DEPRECATED = r"`torch\.jit\.trace(_method)?` is deprecated"
 
 
 def resolve_precision(infer: Infer3DConfig, native_bf16: bool | None = None) -> str:
@@ -132,7 +136,9 @@ class OpenVinoBev:
         core = ov.Core()
         if not self.path.is_file():
             example = torch.zeros(1, *image_shape)
-            with torch.no_grad():
+            with torch.no_grad(), warnings.catch_warnings():
+                # convert_model traces the module with torch.jit, which torch 2.15 marks deprecated at each call
+                warnings.filterwarnings("ignore", message=_TRACE_DEPRECATED, category=FutureWarning)
                 model = ov.convert_model(net.float().eval(), example_input=example)
             if precision == "int8":
                 model = _quantize(model, calibration, to_image, self.path)

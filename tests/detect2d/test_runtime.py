@@ -1,3 +1,5 @@
+import warnings
+
 import numpy as np
 import pytest
 import torch
@@ -64,6 +66,19 @@ def test_openvino_matches_torch(model, tmp_path):
     bf16 = OpenVinoRunner(model, "bf16", threads=1, cache_dir=tmp_path)(x)
     assert _rel(bf16[:, :4], ref[:, :4]) < 0.05  # bfloat16 keeps ~3 significant digits
     assert len(list(tmp_path.glob("*.xml"))) == 1  # one IR for both float precisions, cached by weights and shape
+
+
+def test_the_conversion_keeps_torchs_trace_deprecation_out_of_the_output(model, tmp_path):
+    """openvino.convert_model traces with torch.jit, which torch marks deprecated at each call: library noise
+    that showed in notebook 03 and in pytest's summary."""
+    pytest.importorskip("openvino")
+    from roadside.detect2d.runtime import OpenVinoRunner
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        OpenVinoRunner(model, "fp32", threads=1, cache_dir=tmp_path)(np.zeros((1, 64, 96, 3), np.uint8))
+    assert list(tmp_path.glob("*.xml"))  # it converted
+    assert [str(w.message) for w in caught if "torch.jit" in str(w.message)] == []
 
 
 def test_openvino_int8_calibrates_and_caches(model, tmp_path):

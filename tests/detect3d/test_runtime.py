@@ -1,6 +1,7 @@
 """OpenVINO backbone + head against PyTorch on a fixed input (a small randomly initialised PointPillars)."""
 
 import dataclasses
+import warnings
 
 import numpy as np
 import pytest
@@ -80,6 +81,15 @@ def test_fp32_detections_match_torch(tmp_path, sweep):
     assert len(out.boxes) == len(ref.boxes) > 0
     np.testing.assert_allclose(out.boxes, ref.boxes, atol=1e-3)
     np.testing.assert_allclose(out.scores, ref.scores, atol=1e-4)
+
+
+def test_the_conversion_keeps_torchs_trace_deprecation_out_of_the_output(tmp_path, sweep):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        det = _detector("fp32", tmp_path)
+        det.network(det.pillars(sweep))
+    assert list(tmp_path.glob("*.xml"))  # it converted
+    assert [str(w.message) for w in caught if "torch.jit" in str(w.message)] == []
 
 
 def test_int8_needs_calibration_or_cache(tmp_path):
