@@ -34,7 +34,8 @@ adds the Kalman tracker. Frames are read into memory before the loop.
 
 The last line printed is a JSON object with ``update_ms`` (median latency per frame, frame in -> state
 out), ``p95_update_ms``, ``throughput_hz`` (frames per second of wall time after the ``--warmup`` frames), ``stages_ms``, and for
-trained detectors their GFLOPs per call, the achieved GFLOP/s and the fraction of this CPU's bf16
+networks their GFLOPs per call and how long each was trained (``trained``: YOLO's epochs, PointPillars'
+steps; 0 for a checkpoint of random weights, which times the loop but not its accuracy), the achieved GFLOP/s and the fraction of this CPU's bf16
 matmul peak (``peak_gflops``, measured in the run).
 """
 
@@ -68,6 +69,7 @@ def _trained_detectors(args, profile, data, ds, ids):
     from roadside.detect2d.predict import Detector, letterbox
     from roadside.detect3d.predict import PillarsDetector
     from roadside.detect3d.runtime import resolve_precision
+    from roadside.detect3d.train import load_torch
     from roadside.realtime import camera_detector, lidar_detector
 
     infer2 = profile.detect2d.infer
@@ -120,8 +122,12 @@ def _trained_detectors(args, profile, data, ds, ids):
     threads = args.threads or (1 if args.processes else torch.get_num_threads())
     compute = {"gflop_per_call": {"detect2d": round(gflop2, 3), "detect3d": round(gflop3, 3)},
                "peak_gflops": peak_gflops(threads), "weights": {"detect2d": str(weights), "detect3d": str(model_path)}}
-    detectors = (f"trained: {profile.detect2d.model} ({infer2.backend} {infer2.precision}, imgsz {infer2.imgsz}, "
-                 f"conf {infer2.conf}, 4 cameras batched) + PointPillars {model_path.parent.name} ({infer3.backend} "
+    # how long each network was trained: a checkpoint of random weights (0) times the loop, not the twin's accuracy
+    epochs2, steps3 = camera_model.model.trained_epochs, int(load_torch(model_path).get("steps", 0))
+    compute["trained"] = {"detect2d_epochs": epochs2, "detect3d_steps": steps3}
+    detectors = (f"networks: {profile.detect2d.model} ({epochs2} epochs; {infer2.backend} {infer2.precision}, "
+                 f"imgsz {infer2.imgsz}, conf {infer2.conf}, 4 cameras batched) + PointPillars {model_path.parent.name} "
+                 f"({steps3} steps; {infer3.backend} "
                  f"{resolve_precision(infer3)}, score {infer3.score_threshold}); threads per detector {threads}"
                  + ("; each detector in its own process, one core each" if args.processes else ""))
     return detect_2d, detect_3d, detectors, compute, workers
