@@ -10,6 +10,8 @@ PROFILE ?= cpu
 # The committed cpu run fills results/; any other profile's run goes to results/<profile>/ (never over it).
 RESULTS := $(if $(filter cpu,$(PROFILE)),results,results/$(PROFILE))
 PORT ?= 8888
+# pytest-xdist workers of make test / make unit: one per core of the 2-core machine (0: in this process, serially)
+TEST_WORKERS ?= 2
 IP ?= 0.0.0.0
 export PYOPENGL_PLATFORM := egl
 export YOLO_OFFLINE := 1
@@ -20,7 +22,7 @@ export MPLBACKEND := Agg
 .PHONY: help setup system lint test unit reproduce study-conditions study-road-users study-placement lab lock clean
 
 help: ## list the targets (the default)
-	@echo "usage: make <target> [PROFILE=cpu|paper|smoke] [PORT=8888] [IP=0.0.0.0]"
+	@echo "usage: make <target> [PROFILE=cpu|paper|smoke] [PORT=8888] [IP=0.0.0.0] [TEST_WORKERS=2]"
 	@awk 'BEGIN { FS = ":[^#]*## " } /^[a-zA-Z][a-zA-Z0-9_-]*:[^=#]*## / { printf "  %-12s %s\n", $$1, $$2 }' $(MAKEFILE_LIST)
 
 setup: system $(STAMP) ## system libraries and the .venv with requirements.lock (idempotent)
@@ -40,12 +42,12 @@ $(STAMP): requirements.lock pyproject.toml
 lint: setup ## ruff check . (rules in pyproject.toml [tool.ruff])
 	$(VENV)/bin/ruff check .
 
-test: setup ## unit tests, then every notebook under the smoke profile (what CI runs)
-	$(PY) -m pytest -q
+test: setup ## unit tests on TEST_WORKERS processes, then every notebook under the smoke profile (what CI runs)
+	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadgroup
 	$(PY) -m roadside notebooks --profile smoke --out build/notebooks-smoke
 
-unit: setup ## unit tests only
-	$(PY) -m pytest -q
+unit: setup ## unit tests only (TEST_WORKERS processes)
+	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadgroup
 
 reproduce: setup ## the whole study under PROFILE (default cpu): dataset, training, notebooks into results/ (other profiles: results/PROFILE/)
 	$(PY) -m roadside train --profile $(PROFILE)

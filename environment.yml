@@ -39,6 +39,7 @@ dependencies:
       - ray==2.60.0
       - pyarrow==23.0.1
       - pytest==9.2.0
+      - pytest-xdist==3.9.0
       - shapely==2.2.0
       - pycocotools==2.0.11
       - ruff==0.17.7

@@ -85,6 +85,7 @@ def test_same_seed_same_bytes_and_resume(dataset, profile, tmp_path):
         (dataset / "manifest.json").read_text())["sha256"]
 
 
+@pytest.mark.xdist_group("ray")  # on the worker of the other Ray tests (tests/study/test_placement.py)
 def test_ray_writes_the_same_bytes_as_the_pool(dataset, profile, tmp_path):
     on_ray = tmp_path / "ray"
     simulate(profile, on_ray, frames=4, seed=3, workers=1, progress=False, executor="ray")

@@ -12,7 +12,9 @@ from roadside.study.placement import (
     run_placement_study,
 )
 
-pytestmark = pytest.mark.slow
+# the module's Ray cluster on one xdist worker: two local clusters started side by side (one per worker) compete
+# for the two cores and may find each other's (make test runs pytest with --dist loadgroup)
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("ray")]
 
 
 @pytest.fixture(scope="module")
