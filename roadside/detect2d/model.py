@@ -57,8 +57,8 @@ def build_network(model_yaml: str | dict, num_classes: int, verbose: bool = Fals
         yaml_model_load,
     )
 
-    # the class count set in the YAML here: passed to DetectionModel alone, it overrides the YAML's and logs so at
-    # INFO, which prints or not by the logger's state (a doctest in a fresh process saw the line); same network
+    # the class count goes into the YAML dict here: given only as nc=, ultralytics overrides the YAML's 80 and logs
+    # that at INFO, which prints or not by its logger's state (a doctest in a fresh xdist worker saw it); same network
     cfg = dict(model_yaml) if isinstance(model_yaml, dict) else yaml_model_load(model_yaml)
     cfg["nc"] = num_classes
     return DetectionModel(cfg=cfg, nc=num_classes, verbose=verbose)

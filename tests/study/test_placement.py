@@ -12,8 +12,9 @@ from roadside.study.placement import (
     run_placement_study,
 )
 
-# the module's Ray cluster on one xdist worker: two local clusters started side by side (one per worker) compete
-# for the two cores and may find each other's (make test runs pytest with --dist loadgroup)
+# the module's Ray cluster on the xdist worker of the other Ray test (make test runs pytest with --dist loadgroup):
+# two local clusters started side by side would compete for the two cores, where Ray's start already needs
+# retries under load (roadside.dataset.raypool)
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("ray")]
 
 
