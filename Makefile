@@ -15,6 +15,7 @@ TEST_WORKERS ?= 2
 IP ?= 0.0.0.0
 export PYOPENGL_PLATFORM := egl
 export YOLO_OFFLINE := 1
+export OPENVINO_TELEMETRY_OPTOUT := 1
 export YOLO_CONFIG_DIR := $(CURDIR)/build/ultralytics
 export MPLBACKEND := Agg
 

@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from roadside import openvino_offline
 from roadside.atomic import write_with
 from roadside.config.detect2d import INT8_RECIPE, Infer2DConfig
 from roadside.detect2d.model import LoadedModel
@@ -241,6 +242,7 @@ class OpenVinoRunner:
         return self.folder / f"{self.digest}-{tag}-{kind}.xml"
 
     def _convert(self, shape: tuple[int, ...], path: Path) -> None:
+        openvino_offline.setup()  # before convert_model and NNCF: their telemetry forks a process that can hang
         import openvino as ov  # deferred: an optional backend
 
         net = _Uint8Input(self.model.net.to(memory_format=torch.contiguous_format)).eval()

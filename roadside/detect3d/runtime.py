@@ -31,6 +31,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from roadside import openvino_offline
 from roadside.atomic import write_with
 from roadside.config.detect3d import Infer3DConfig
 from roadside.flops import cpu_has_native_bf16
@@ -125,6 +126,7 @@ class OpenVinoBev:
                  calibration: Sequence[np.ndarray] | None = None,
                  to_image: Callable[[np.ndarray], np.ndarray] | None = None, calibration_tag: str = "",
                  threads: int = 0):
+        openvino_offline.setup()  # before convert_model and NNCF: their telemetry forks a process that can hang
         import openvino as ov  # deferred: an optional backend
 
         if precision not in PRECISIONS["openvino"]:

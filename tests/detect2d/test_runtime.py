@@ -1,3 +1,4 @@
+import os
 import warnings
 
 import numpy as np
@@ -68,17 +69,21 @@ def test_openvino_matches_torch(model, tmp_path):
     assert len(list(tmp_path.glob("*.xml"))) == 1  # one IR for both float precisions, cached by weights and shape
 
 
-def test_the_conversion_keeps_torchs_trace_deprecation_out_of_the_output(model, tmp_path):
+def test_the_conversion_is_quiet_and_opts_out_of_telemetry(model, tmp_path, monkeypatch):
     """openvino.convert_model traces with torch.jit, which torch marks deprecated at each call: library noise
-    that showed in notebook 03 and in pytest's summary."""
+    that showed in notebook 03 and in pytest's summary. Its telemetry forked a process that hung a test run
+    at exit (roadside.openvino_offline)."""
     pytest.importorskip("openvino")
     from roadside.detect2d.runtime import OpenVinoRunner
+    from roadside.openvino_offline import OPTOUT_VARIABLE
 
+    monkeypatch.delenv(OPTOUT_VARIABLE, raising=False)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         OpenVinoRunner(model, "fp32", threads=1, cache_dir=tmp_path)(np.zeros((1, 64, 96, 3), np.uint8))
     assert list(tmp_path.glob("*.xml"))  # it converted
     assert [str(w.message) for w in caught if "torch.jit" in str(w.message)] == []
+    assert os.environ.get(OPTOUT_VARIABLE) == "1"
 
 
 def test_openvino_int8_calibrates_and_caches(model, tmp_path):

@@ -1,6 +1,7 @@
 """OpenVINO backbone + head against PyTorch on a fixed input (a small randomly initialised PointPillars)."""
 
 import dataclasses
+import os
 import warnings
 
 import numpy as np
@@ -83,13 +84,17 @@ def test_fp32_detections_match_torch(tmp_path, sweep):
     np.testing.assert_allclose(out.scores, ref.scores, atol=1e-4)
 
 
-def test_the_conversion_keeps_torchs_trace_deprecation_out_of_the_output(tmp_path, sweep):
+def test_the_conversion_is_quiet_and_opts_out_of_telemetry(tmp_path, sweep, monkeypatch):
+    from roadside.openvino_offline import OPTOUT_VARIABLE
+
+    monkeypatch.delenv(OPTOUT_VARIABLE, raising=False)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         det = _detector("fp32", tmp_path)
         det.network(det.pillars(sweep))
     assert list(tmp_path.glob("*.xml"))  # it converted
     assert [str(w.message) for w in caught if "torch.jit" in str(w.message)] == []
+    assert os.environ.get(OPTOUT_VARIABLE) == "1"
 
 
 def test_int8_needs_calibration_or_cache(tmp_path):
