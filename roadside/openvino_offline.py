@@ -1,4 +1,5 @@
-"""OpenVINO and NNCF without telemetry: :func:`setup` before either converts or quantises a model.
+"""OpenVINO and NNCF without telemetry: :func:`setup` before either converts or quantises a model, or
+:func:`converting` around ``openvino.convert_model`` (which also keeps torch's trace deprecation note out).
 
 Both send usage events to Google Analytics through ``openvino_telemetry`` unless told not to: with no
 consent file under ``~/intel`` they take a writable home as consent. ``openvino.convert_model`` and NNCF's
@@ -11,10 +12,16 @@ is the library's own switch; it is read at each event, so setting it before the 
 
 from __future__ import annotations
 
+import contextlib
 import os
+import warnings
+from collections.abc import Iterator
 
 #: ``openvino_telemetry``'s opt-out variable (``main.Telemetry.opted_out_by_env``).
 OPTOUT_VARIABLE = "OPENVINO_TELEMETRY_OPTOUT"
+
+#: torch's deprecation note at each ``torch.jit.trace`` (``openvino.convert_model`` traces): library noise
+TRACE_DEPRECATED = r"`torch\.jit\.trace(_method)?` is deprecated"
 
 
 def setup() -> None:
@@ -25,3 +32,22 @@ def setup() -> None:
     True
     """
     os.environ.setdefault(OPTOUT_VARIABLE, "1")
+
+
+@contextlib.contextmanager
+def converting() -> Iterator[None]:
+    """:func:`setup`, then inside the block torch's ``torch.jit.trace`` deprecation note (a ``FutureWarning`` at
+    each trace of ``openvino.convert_model``) ignored, and only that warning.
+
+    >>> import warnings
+    >>> with warnings.catch_warnings(record=True) as caught, converting():
+    ...     warnings.simplefilter("always", UserWarning)
+    ...     warnings.warn("`torch.jit.trace` is deprecated.", FutureWarning)
+    ...     warnings.warn("kept", UserWarning)
+    >>> [str(w.message) for w in caught]
+    ['kept']
+    """
+    setup()
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=TRACE_DEPRECATED, category=FutureWarning)
+        yield

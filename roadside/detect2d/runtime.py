@@ -35,9 +35,6 @@ from roadside.config.detect2d import INT8_RECIPE, Infer2DConfig
 from roadside.detect2d.model import LoadedModel
 from roadside.flops import cpu_has_native_bf16
 
-#: torch's deprecation note at each ``torch.jit.trace`` (``openvino.convert_model`` traces): library noise
-_TRACE_DEPRECATED = r"`torch\.jit\.trace(_method)?` is deprecated"
-
 
 def resolve_precision(precision: str) -> str:
     """``fp32`` or ``bf16`` for an :class:`Infer2DConfig` precision (``auto``: bf16 where the CPU has it in
@@ -242,7 +239,6 @@ class OpenVinoRunner:
         return self.folder / f"{self.digest}-{tag}-{kind}.xml"
 
     def _convert(self, shape: tuple[int, ...], path: Path) -> None:
-        openvino_offline.setup()  # before convert_model and NNCF: their telemetry forks a process that can hang
         import openvino as ov  # deferred: an optional backend
 
         net = _Uint8Input(self.model.net.to(memory_format=torch.contiguous_format)).eval()
@@ -250,10 +246,9 @@ class OpenVinoRunner:
         was_dynamic = head.dynamic
         head.dynamic = False
         try:
-            with torch.no_grad(), warnings.catch_warnings():
+            # converting(): no telemetry from convert_model or NNCF (a forked process that can hang), no trace note
+            with torch.no_grad(), warnings.catch_warnings(), openvino_offline.converting():
                 warnings.filterwarnings("ignore", category=torch.jit.TracerWarning)
-                # convert_model traces the module with torch.jit, which torch 2.15 marks deprecated at each call
-                warnings.filterwarnings("ignore", message=_TRACE_DEPRECATED, category=FutureWarning)
                 example = torch.zeros(shape, dtype=torch.uint8)
                 net(example)  # the head caches its anchor grid for the shape: the traces then agree
                 ov_model = ov.convert_model(net, example_input=example)

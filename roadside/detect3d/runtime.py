@@ -23,7 +23,6 @@ layout: no transpose is copied), the output the head's map ``(1, H, W, 10 A)``
 from __future__ import annotations
 
 import hashlib
-import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -38,9 +37,6 @@ from roadside.flops import cpu_has_native_bf16
 
 #: Backends of :class:`~roadside.config.detect3d.Infer3DConfig` and the precisions each runs.
 PRECISIONS = {"torch": ("fp32", "bf16"), "openvino": ("fp32", "bf16", "int8")}
-
-#: torch's deprecation note at each ``torch.jit.trace`` (``openvino.convert_model`` traces): library noise
-_TRACE_DEPRECATED = r"`torch\.jit\.trace(_method)?` is deprecated"
 
 
 def resolve_precision(infer: Infer3DConfig, native_bf16: bool | None = None) -> str:
@@ -126,7 +122,6 @@ class OpenVinoBev:
                  calibration: Sequence[np.ndarray] | None = None,
                  to_image: Callable[[np.ndarray], np.ndarray] | None = None, calibration_tag: str = "",
                  threads: int = 0):
-        openvino_offline.setup()  # before convert_model and NNCF: their telemetry forks a process that can hang
         import openvino as ov  # deferred: an optional backend
 
         if precision not in PRECISIONS["openvino"]:
@@ -138,9 +133,8 @@ class OpenVinoBev:
         core = ov.Core()
         if not self.path.is_file():
             example = torch.zeros(1, *image_shape)
-            with torch.no_grad(), warnings.catch_warnings():
-                # convert_model traces the module with torch.jit, which torch 2.15 marks deprecated at each call
-                warnings.filterwarnings("ignore", message=_TRACE_DEPRECATED, category=FutureWarning)
+            # converting(): no telemetry from convert_model or NNCF (a forked process that can hang), no trace note
+            with torch.no_grad(), openvino_offline.converting():
                 model = ov.convert_model(net.float().eval(), example_input=example)
             if precision == "int8":
                 model = _quantize(model, calibration, to_image, self.path)
